@@ -2,8 +2,8 @@
 //! shared scenes. Scenes come from `$ACCEL_SCENES` (default `/work/shared/scenes`); missing ones
 //! are skipped. Embree's build is timed by the harness (`accel-bench`), not here.
 
-use accel_core::kdtree::params::{BuildAlgo, KdParams};
-use accel_core::kdtree::sah::build_sah;
+use accel_core::structures::kdtree::params::{BuildAlgo, KdParams};
+use accel_core::structures::kdtree::sah::build_sah;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::path::PathBuf;
 use std::time::Duration;

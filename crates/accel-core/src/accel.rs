@@ -93,9 +93,40 @@ pub enum BuildError {
         /// What is wrong.
         reason: String,
     },
+    /// The build would need more memory than the structure's budget allows.
+    #[error("{what} would need {needed_mib:.1} MiB, above the budget {key}={limit_mib} MiB (raise {key} or coarsen the structure)")]
+    OverBudget {
+        /// What was being sized (e.g. `grid of 2000x2000x2000 cells`).
+        what: String,
+        /// The estimated need in MiB.
+        needed_mib: f64,
+        /// The parameter holding the budget.
+        key: String,
+        /// The budget in MiB.
+        limit_mib: u64,
+    },
     /// The backend (e.g. Embree) failed.
     #[error("{0}")]
     Backend(String),
+}
+
+/// Default memory budget of a structure's build, in MiB (`mem_limit=` in the specs that have it).
+pub const DEFAULT_MEM_LIMIT_MIB: u64 = 8192;
+
+/// Refuse a build whose estimated size `bytes` exceeds `limit_mib` (the value of parameter `key`),
+/// before anything is allocated; `what` names what was sized, for the message.
+pub fn check_budget(what: &str, bytes: f64, key: &str, limit_mib: u64) -> Result<(), BuildError> {
+    let needed_mib = bytes / (1024.0 * 1024.0);
+    if needed_mib.is_finite() && needed_mib <= limit_mib as f64 {
+        Ok(())
+    } else {
+        Err(BuildError::OverBudget {
+            what: what.to_string(),
+            needed_mib,
+            key: key.to_string(),
+            limit_mib,
+        })
+    }
 }
 
 /// An acceleration structure over a scene: closest-hit and any-hit queries.

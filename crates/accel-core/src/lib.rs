@@ -3,10 +3,9 @@
 #![warn(missing_docs)]
 
 pub mod accel;
-pub mod bruteforce;
 pub mod catalog;
+pub mod conservative;
 pub mod geom;
-pub mod kdtree;
 pub mod kernel;
 pub mod obj;
 pub mod procedural;
@@ -14,9 +13,12 @@ pub mod rays;
 pub mod registry;
 pub mod scene;
 pub mod spec;
+pub mod structures;
 pub mod ulp;
 
-pub use accel::{Accel, Build, BuildError, BuildStats, Counters, Counts, DynAccel, NoCounters};
+pub use accel::{
+    check_budget, Accel, Build, BuildError, BuildStats, Counters, Counts, DynAccel, NoCounters,
+};
 pub use geom::{Aabb, Hit, Ray, RayBoxData};
 pub use glam::Vec3;
 pub use kernel::{Kernel, KernelKind, MollerTrumbore, Watertight};

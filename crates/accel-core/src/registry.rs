@@ -1,10 +1,10 @@
 //! The table of structures buildable by name.
 
 use crate::accel::{Build, DynAccel};
-use crate::bruteforce::{BruteForce, BruteForceParams};
 use crate::kernel::{KernelKind, MollerTrumbore, Watertight};
 use crate::scene::Scene;
 use crate::spec::{ParamSet, SpecError, StructureInfo};
+use crate::structures::bruteforce::{BruteForce, BruteForceParams};
 use std::sync::Arc;
 
 fn wrap<T: DynAccel + 'static>(
@@ -35,8 +35,8 @@ fn build_kdtree(
     scene: Arc<Scene>,
     pairs: &[(String, String)],
 ) -> Result<Box<dyn DynAccel>, SpecError> {
-    use crate::kdtree::params::Layout;
-    use crate::kdtree::{CompactLayout, KdParams, KdTree, WideLayout};
+    use crate::structures::kdtree::params::Layout;
+    use crate::structures::kdtree::{CompactLayout, KdParams, KdTree, WideLayout};
     let p = KdParams::from_spec(pairs)?;
     match (p.kernel, p.layout) {
         (KernelKind::MollerTrumbore, Layout::Compact) => wrap(
@@ -68,7 +68,7 @@ pub(crate) static STRUCTURES: &[StructureInfo] = &[
     StructureInfo {
         name: "kdtree",
         about: "kd-tree of the notes: naive/SAH builds, 8-byte or wide nodes, recursive/iterative/stackless traversal",
-        keys: crate::kdtree::KdParams::KEYS,
+        keys: crate::structures::kdtree::KdParams::KEYS,
         build: build_kdtree,
     },
 ];

@@ -7,8 +7,10 @@
 
 mod kdtree_support;
 
-use accel_core::kdtree::params::{AxisRule, BuildAlgo, SplitPos};
-use accel_core::kdtree::{build_tree, BuildNode, CompactLayout, KdParams, KdTree, WideLayout};
+use accel_core::structures::kdtree::params::{AxisRule, BuildAlgo, SplitPos};
+use accel_core::structures::kdtree::{
+    build_tree, BuildNode, CompactLayout, KdParams, KdTree, WideLayout,
+};
 use accel_core::{Aabb, Accel, Kernel, MollerTrumbore, Ray, RayBoxData, Scene, Vec3, Watertight};
 use kdtree_support::*;
 use rand::Rng;

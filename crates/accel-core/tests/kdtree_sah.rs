@@ -3,9 +3,9 @@
 
 mod kdtree_sah_common;
 
-use accel_core::kdtree::params::{BuildAlgo, KdParams};
-use accel_core::kdtree::sah::build_sah;
-use accel_core::kdtree::BuildNode;
+use accel_core::structures::kdtree::params::{BuildAlgo, KdParams};
+use accel_core::structures::kdtree::sah::build_sah;
+use accel_core::structures::kdtree::BuildNode;
 use accel_core::{Scene, Vec3};
 use kdtree_sah_common::*;
 
@@ -149,7 +149,7 @@ fn perfect_splits_reduce_references() {
     );
     assert_ne!(with.refs, without.refs);
     let cost = |p: &KdParams| {
-        accel_core::kdtree::sah::tree_sah_cost(
+        accel_core::structures::kdtree::sah::tree_sah_cost(
             &build(&scene, p, BuildAlgo::SahNlogn),
             &scene.bounds(),
             p.cost_traverse as f64,

@@ -3,10 +3,10 @@
 
 mod kdtree_sah_common;
 
-use accel_core::kdtree::clip::clipped_bounds;
-use accel_core::kdtree::params::{BuildAlgo, KdParams};
-use accel_core::kdtree::sah::{tree_sah_cost, EMPTY_CUTOFF_FRACTION};
-use accel_core::kdtree::BuildNode;
+use accel_core::structures::kdtree::clip::clipped_bounds;
+use accel_core::structures::kdtree::params::{BuildAlgo, KdParams};
+use accel_core::structures::kdtree::sah::{tree_sah_cost, EMPTY_CUTOFF_FRACTION};
+use accel_core::structures::kdtree::BuildNode;
 use accel_core::{Aabb, Scene, Vec3};
 use kdtree_sah_common::*;
 

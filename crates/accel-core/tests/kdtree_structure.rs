@@ -4,13 +4,13 @@
 
 mod kdtree_support;
 
-use accel_core::kdtree::node::{is_representable, nearest_representable, plane_fuzz};
-use accel_core::kdtree::params::{BuildAlgo, Layout, ShadowTraversal, Traversal};
-use accel_core::kdtree::{
+use accel_core::spec::{build_spec, SpecError};
+use accel_core::structures::kdtree::node::{is_representable, nearest_representable, plane_fuzz};
+use accel_core::structures::kdtree::params::{BuildAlgo, Layout, ShadowTraversal, Traversal};
+use accel_core::structures::kdtree::{
     build_tree, BuildNode, CompactLayout, DfsNode, KdLayout, KdNode, KdParams, KdTree, NodeView,
     WideLayout, WideNode,
 };
-use accel_core::spec::{build_spec, SpecError};
 use accel_core::{Aabb, Accel, Build, Counts, NoCounters, Scene, Vec3, Watertight};
 use kdtree_support::*;
 use std::sync::Arc;
@@ -476,7 +476,7 @@ fn counters_and_mailboxing() {
     // A median tree references primitives from many leaves, so mailboxing saves tests.
     let p = KdParams {
         build: BuildAlgo::Naive,
-        split: accel_core::kdtree::params::SplitPos::Median,
+        split: accel_core::structures::kdtree::params::SplitPos::Median,
         ..KdParams::default()
     };
     let mut t = KdTree::<Watertight, CompactLayout>::build(scene.clone(), &p).unwrap();

@@ -3,8 +3,8 @@
 
 mod kdtree_support;
 
-use accel_core::kdtree::params::{AxisRule, BuildAlgo, SplitPos};
-use accel_core::kdtree::{build_tree, CompactLayout, KdParams, KdTree, WideLayout};
+use accel_core::structures::kdtree::params::{AxisRule, BuildAlgo, SplitPos};
+use accel_core::structures::kdtree::{build_tree, CompactLayout, KdParams, KdTree, WideLayout};
 use accel_core::Accel;
 use accel_core::{MollerTrumbore, Ray, Scene, Watertight};
 use kdtree_support::*;

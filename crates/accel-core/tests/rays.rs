@@ -2,9 +2,9 @@
 //! the incoming side of the primary hit point.
 
 use accel_core::accel::par_intersect;
-use accel_core::bruteforce::{BruteForce, BruteForceParams};
 use accel_core::procedural::generate as scene;
 use accel_core::rays::{self, Camera, QueryKind, RayConfig, RayError, RayKind};
+use accel_core::structures::bruteforce::{BruteForce, BruteForceParams};
 use accel_core::{Build, DynAccel, KernelKind, Scene, Vec3, Watertight};
 use std::sync::Arc;
 

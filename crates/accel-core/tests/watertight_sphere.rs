@@ -2,8 +2,8 @@
 //! ray is aimed exactly at a vertex, an edge midpoint or a point along an edge. Möller–Trumbore's
 //! losses on the same rays are printed (run with `--nocapture`), not asserted.
 
-use accel_core::bruteforce::{BruteForce, BruteForceParams};
 use accel_core::procedural::generate;
+use accel_core::structures::bruteforce::{BruteForce, BruteForceParams};
 use accel_core::{
     Accel, Build, KernelKind, MollerTrumbore, NoCounters, Ray, Scene, Vec3, Watertight,
 };

@@ -2,8 +2,8 @@
 //! robust on every procedural generator and on meshes of ../shared/scenes, every ray kind.
 
 use accel_core::accel::{par_intersect, par_occluded};
-use accel_core::bruteforce::{BruteForce, BruteForceParams};
 use accel_core::rays::{generate, RayKind};
+use accel_core::structures::bruteforce::{BruteForce, BruteForceParams};
 use accel_core::{Build, DynAccel, KernelKind, MollerTrumbore, Scene, Watertight};
 use oracle::compare::{compare_any, compare_closest, Comparison, Tolerance};
 use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene, Quality};

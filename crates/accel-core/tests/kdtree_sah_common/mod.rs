@@ -1,10 +1,10 @@
 //! Scenes and tree checks shared by the SAH builder tests.
 #![allow(dead_code)]
 
-use accel_core::kdtree::clip::clipped_bounds;
-use accel_core::kdtree::params::{BuildAlgo, KdParams};
-use accel_core::kdtree::sah::build_sah;
-use accel_core::kdtree::BuildNode;
+use accel_core::structures::kdtree::clip::clipped_bounds;
+use accel_core::structures::kdtree::params::{BuildAlgo, KdParams};
+use accel_core::structures::kdtree::sah::build_sah;
+use accel_core::structures::kdtree::BuildNode;
 use accel_core::{Aabb, Scene, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg32;

@@ -2,10 +2,10 @@
 //! hand-made trees and the brute-force comparison.
 #![allow(dead_code)]
 
-use accel_core::bruteforce::{BruteForce, BruteForceParams};
-use accel_core::kdtree::clip::clipped_bounds;
-use accel_core::kdtree::params::{ShadowTraversal, Traversal};
-use accel_core::kdtree::{BuildNode, KdLayout, KdParams, KdTree};
+use accel_core::structures::bruteforce::{BruteForce, BruteForceParams};
+use accel_core::structures::kdtree::clip::clipped_bounds;
+use accel_core::structures::kdtree::params::{ShadowTraversal, Traversal};
+use accel_core::structures::kdtree::{BuildNode, KdLayout, KdParams, KdTree};
 use accel_core::{
     Aabb, Accel, Build, Counts, Hit, Kernel, KernelKind, NoCounters, Ray, Scene, Vec3,
 };
@@ -123,7 +123,7 @@ pub fn sphere(rings: u32, segs: u32, c: Vec3) -> Arc<Scene> {
 
 /// The representable split value nearest `x` for `axis` (the plane a compact node stores).
 pub fn rep(axis: usize, x: f32) -> f32 {
-    accel_core::kdtree::node::nearest_representable(axis, x)
+    accel_core::structures::kdtree::node::nearest_representable(axis, x)
 }
 
 /// An axis-aligned box room [0,2]^3 with walls, an interior partition and floor tiles placed
@@ -334,9 +334,9 @@ pub fn flatten_and_check<K: Kernel, L: KdLayout>(
     let mut p = *p;
     p.kernel = kernel_kind::<K>();
     p.layout = if L::NAME == "wide" {
-        accel_core::kdtree::params::Layout::Wide
+        accel_core::structures::kdtree::params::Layout::Wide
     } else {
-        accel_core::kdtree::params::Layout::Compact
+        accel_core::structures::kdtree::params::Layout::Compact
     };
     let mut t = KdTree::<K, L>::from_build_node(scene.clone(), &p, tree.clone())
         .unwrap_or_else(|e| panic!("{label}: {e}"));

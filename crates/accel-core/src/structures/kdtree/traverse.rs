@@ -5,7 +5,7 @@
 //!
 //! Every primitive test uses the ray's own interval `[t_min, best]`, never the leaf's interval, and
 //! a hit replaces the best one when its `t` is smaller or equal with a lower primitive id — the rule
-//! of [`crate::bruteforce::BruteForce`]. Since a kernel's answer for a (ray, triangle) pair does not
+//! of [`crate::structures::bruteforce::BruteForce`]. Since a kernel's answer for a (ray, triangle) pair does not
 //! depend on the interval it is given, the result equals brute force with the same kernel as long
 //! as every primitive that could win is tested. The traversal guarantees that by being
 //! conservative wherever floating point could make it skip a cell the ray touches:
@@ -45,14 +45,7 @@ use crate::geom::{Hit, Ray};
 use crate::kernel::Kernel;
 use glam::Vec3;
 
-/// Relative margin κ of early termination, near/far decisions and interval widening (2⁻²⁰, about
-/// 8 ulps: the computed plane crossings have a relative error of γ(3) ≈ 1.5 ulps).
-pub const KAPPA: f32 = 1.0 / 1_048_576.0;
-
-/// Absolute margin factor: the margin includes `KAPPA_ABS·L/|d|∞`, L the largest distance from
-/// the origin to the root box along an axis (2⁻²¹, above the watertight kernel's worst-case `t`
-/// error γ(7)·L/|d|∞ for a vertex at distance L).
-pub const KAPPA_ABS: f32 = 1.0 / 2_097_152.0;
+pub use crate::conservative::{KAPPA, KAPPA_ABS};
 
 /// Mailbox size (direct-mapped by the low bits of the primitive id).
 const MAILBOX: usize = 32;

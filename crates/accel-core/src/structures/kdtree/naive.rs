@@ -194,7 +194,7 @@ fn build_rec(ctx: &Ctx, cell: Aabb, items: Vec<Item>, depth: u32) -> BuildNode {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kdtree::node::is_representable;
+    use crate::structures::kdtree::node::is_representable;
 
     fn quads() -> Scene {
         // A 4x4 grid of unit quads in z = 0 plus a vertical quad in x = 2.

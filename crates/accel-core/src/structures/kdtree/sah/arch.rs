@@ -10,7 +10,7 @@
 
 use super::Builder;
 use crate::geom::Aabb;
-use crate::kdtree::clip::clip_triangle;
+use crate::structures::kdtree::clip::clip_triangle;
 use glam::DVec2;
 
 /// Relative tolerance on the area comparison.

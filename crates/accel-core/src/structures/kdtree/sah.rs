@@ -55,10 +55,10 @@ mod n2;
 
 use self::events::{events_of, split_events, sweep, EventSet};
 use crate::geom::Aabb;
-use crate::kdtree::clip::{clipped_bounds, normalize_zero, triangle_bounds};
-use crate::kdtree::params::{BuildAlgo, KdParams};
-use crate::kdtree::BuildNode;
 use crate::scene::Scene;
+use crate::structures::kdtree::clip::{clipped_bounds, normalize_zero, triangle_bounds};
+use crate::structures::kdtree::params::{BuildAlgo, KdParams};
+use crate::structures::kdtree::BuildNode;
 use glam::Vec3;
 
 /// Minimum empty-slab size, as a fraction of the cell's extent on that axis, for the

@@ -1,0 +1,5 @@
+//! The acceleration structures, one module folder each. Shared parts (geometry, kernels, scenes,
+//! ray sets, specs, the registry, conservative margins) stay at the crate root.
+
+pub mod bruteforce;
+pub mod kdtree;
