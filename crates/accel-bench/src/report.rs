@@ -30,12 +30,27 @@ struct Row {
     build_s: f64,
     disagree_ppm: f64,
     agree_tie: f64,
+    /// Build seconds over Embree's (fast mode, same run) build seconds on the same scene.
+    build_ratio: f64,
+    /// References per triangle.
+    refs_per_tri: f64,
+    /// Mean per-ray counters: cells stepped, inner nodes, leaves, primitive tests.
+    counters: [f64; 4],
 }
 
 fn rows(v: &Value) -> Result<Vec<Row>> {
     let recs = v["records"]
         .as_array()
         .context("results file has no \"records\" array")?;
+    let embree_build = |scene: &str| -> f64 {
+        v["embree_records"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .find(|e| e["scene"].as_str() == Some(scene) && e["mode"].as_str() == Some("embree"))
+            .and_then(|e| e["build"]["seconds"].as_f64())
+            .unwrap_or(f64::NAN)
+    };
     let mut out = Vec::new();
     for r in recs {
         if !r["skipped"].is_null() || r["trace"].is_null() {
@@ -69,6 +84,12 @@ fn rows(v: &Value) -> Result<Vec<Row>> {
             build_s: r["build"]["seconds"].as_f64().unwrap_or(f64::NAN),
             disagree_ppm: (1.0 - worst) * 1e6,
             agree_tie: worst,
+            build_ratio: r["build"]["seconds"].as_f64().unwrap_or(f64::NAN)
+                / embree_build(r["scene"]["name"].as_str().unwrap_or("?")),
+            refs_per_tri: r["build"]["references"].as_f64().unwrap_or(f64::NAN)
+                / r["scene"]["triangles"].as_f64().unwrap_or(f64::NAN),
+            counters: ["cells", "nodes", "leaves", "prims"]
+                .map(|k| r["counters"][k]["mean"].as_f64().unwrap_or(f64::NAN)),
         });
     }
     Ok(out)
@@ -257,22 +278,35 @@ fn summary(v: &Value, rows: &[Row]) -> String {
     let _ = writeln!(s, "Timings are single-thread medians; ratios are to Embree measured interleaved in the same run.\n");
     let _ = writeln!(
         s,
-        "| scene | rays | structure | build s | Mrays/s | time / Embree | agree+tie (worst mode) |"
+        "| scene | rays | structure | build s | build / Embree | refs / tri | Mrays/s | time / Embree | cells | nodes | leaves | prim tests | agree+tie (worst mode) |"
     );
-    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|");
+    let _ = writeln!(
+        s,
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | `{}` | {:.3} | {:.3} | {:.2} | {:.4} % |",
+            "| {} | {} | `{}` | {:.3} | {:.2} | {:.2} | {:.3} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.4} % |",
             r.scene,
             r.rays,
             r.spec,
             r.build_s,
+            r.build_ratio,
+            r.refs_per_tri,
             r.mrays,
             r.time_ratio,
+            r.counters[0],
+            r.counters[1],
+            r.counters[2],
+            r.counters[3],
             100.0 * r.agree_tie
         );
     }
+    let _ = writeln!(
+        s,
+        "\nCounters are means per ray (cells stepped, inner nodes visited, leaves visited, ray/primitive tests); refs / tri is stored references per triangle.\n"
+    );
     let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
     for r in v["records"].as_array().into_iter().flatten() {
         if let Some(why) = r["skipped"].as_str() {
