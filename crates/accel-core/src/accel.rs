@@ -105,6 +105,10 @@ pub enum BuildError {
         /// The budget in MiB.
         limit_mib: u64,
     },
+    /// The structure does not apply to this scene (e.g. a 2-D structure on a 3-D mesh); a
+    /// benchmark run skips the combination instead of failing.
+    #[error("{0}")]
+    NotApplicable(String),
     /// The backend (e.g. Embree) failed.
     #[error("{0}")]
     Backend(String),

@@ -116,6 +116,55 @@ pub fn tri_overlaps_box(tri: &[Vec3; 3], b: &Aabb) -> bool {
     true
 }
 
+// ---- quadtree: conservative segment/box overlap in 2-D ----
+
+/// Whether the segment `a → b` may touch the closed 2-D box `[min, max]` (conservative: never
+/// `false` when it does). Evaluated in f64 on the f32 input against the box widened by
+/// [`OVERLAP_WIDEN`] of its size and position (as [`tri_overlaps_box`]): first the two box axes
+/// (the segment's bounds), then the segment's line normal `(−e.y, e.x)` as separating axis with a
+/// slack of `1e-14·|n|∞·mag` for the rounding of the projections (mag = the largest coordinate
+/// involved, relative to the box centre). Every f32 is exact in f64 and the projections carry a
+/// relative error below 2⁻⁵⁰, far inside the widening and the slack. A degenerate segment (a
+/// point) is judged by the box axes alone.
+pub fn seg_overlaps_box(a: [f32; 2], b: [f32; 2], min: [f32; 2], max: [f32; 2]) -> bool {
+    let (bmin, bmax) = (
+        [min[0] as f64, min[1] as f64],
+        [max[0] as f64, max[1] as f64],
+    );
+    let c = [(bmin[0] + bmax[0]) * 0.5, (bmin[1] + bmax[1]) * 0.5];
+    let scale = (bmax[0] - bmin[0])
+        .max(bmax[1] - bmin[1])
+        .max(c[0].abs())
+        .max(c[1].abs());
+    let half = [
+        (bmax[0] - bmin[0]) * 0.5 + scale * OVERLAP_WIDEN,
+        (bmax[1] - bmin[1]) * 0.5 + scale * OVERLAP_WIDEN,
+    ];
+    let p = [a[0] as f64 - c[0], a[1] as f64 - c[1]];
+    let q = [b[0] as f64 - c[0], b[1] as f64 - c[1]];
+    for k in 0..2 {
+        if p[k].min(q[k]) > half[k] || p[k].max(q[k]) < -half[k] {
+            return false;
+        }
+    }
+    let n = [p[1] - q[1], q[0] - p[0]];
+    if n == [0.0, 0.0] {
+        return true;
+    }
+    let mag = p[0]
+        .abs()
+        .max(p[1].abs())
+        .max(q[0].abs())
+        .max(q[1].abs())
+        .max(half[0])
+        .max(half[1]);
+    let slack = 1e-14 * n[0].abs().max(n[1].abs()) * mag;
+    // The segment projects onto n at a single value d (both endpoints, up to rounding).
+    let d = n[0] * p[0] + n[1] * p[1];
+    let r = half[0] * n[0].abs() + half[1] * n[1].abs();
+    d.abs() <= r + slack
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,5 +245,25 @@ mod tests {
         assert!(tri_overlaps_box(&line, &b));
         let away = line.map(|p| p + Vec3::splat(3.0));
         assert!(!tri_overlaps_box(&away, &b));
+    }
+
+    #[test]
+    fn segment_box_overlap() {
+        let (lo, hi) = ([0.0, 0.0], [1.0, 1.0]);
+        assert!(seg_overlaps_box([0.2, 0.2], [0.4, 0.6], lo, hi));
+        assert!(seg_overlaps_box([-1.0, 0.5], [2.0, 0.5], lo, hi));
+        // On the boundary, and touching the corner with an endpoint.
+        assert!(seg_overlaps_box([1.0, -1.0], [1.0, 2.0], lo, hi));
+        assert!(seg_overlaps_box([1.0, 1.0], [2.0, 3.0], lo, hi));
+        // Diagonal passing the corner (1, 1) outside: bounds overlap, the normal separates.
+        assert!(!seg_overlaps_box([0.5, 1.6], [1.6, 0.5], lo, hi));
+        // Through the corner exactly.
+        assert!(seg_overlaps_box([0.5, 1.5], [1.5, 0.5], lo, hi));
+        // One ulp outside the face: separate.
+        let x = f32::from_bits(1.0f32.to_bits() + 1);
+        assert!(!seg_overlaps_box([x, 0.2], [x, 0.8], lo, hi));
+        // A point.
+        assert!(seg_overlaps_box([0.5, 0.5], [0.5, 0.5], lo, hi));
+        assert!(!seg_overlaps_box([1.5, 0.5], [1.5, 0.5], lo, hi));
     }
 }

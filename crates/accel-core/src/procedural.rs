@@ -6,6 +6,9 @@
 //! | `soup` | random triangle soup in the unit cube (`n`, `size`, `seed`) |
 //! | `stadium` | teapot in a stadium: a small dense seeded blob inside a huge sparse enclosure (`ratio`) |
 //! | `rooms` | a grid of rooms: axis-aligned walls with door openings, floors, ceilings, furniture boxes |
+//! | `segments2d` | 2-D: random segments in the unit square (extruded into walls, see [`crate::planar`]) |
+//! | `floorplan2d` | 2-D: a floor plan of rooms, walls with door gaps, clutter |
+//! | `cluster2d` | 2-D: a dense cluster of segments in an empty walled field (`ratio`) |
 //!
 //! Everything is deterministic: randomness comes only from `rand_pcg::Pcg64` seeded with the
 //! spec's `seed`, trigonometry is evaluated in f64 and rounded once to f32, and every vertex is
@@ -126,6 +129,57 @@ static GENERATORS: &[Generator] = &[
             )
         },
     },
+    Generator {
+        name: "segments2d",
+        about: "2-D: random segments in the unit square, extruded into walls",
+        keys: crate::procedural2d::SegmentsParams::KEYS,
+        example: "segments2d:n=5000,seed=3",
+        build: |spec, pairs| {
+            crate::procedural2d::segments2d(
+                spec,
+                &crate::procedural2d::SegmentsParams::from_pairs(
+                    "segments2d",
+                    Default::default(),
+                    pairs,
+                )
+                .map_err(ProcError::Param)?,
+            )
+        },
+    },
+    Generator {
+        name: "floorplan2d",
+        about: "2-D: floor plan, a grid of rooms with door gaps and clutter, extruded into walls",
+        keys: crate::procedural2d::FloorplanParams::KEYS,
+        example: "floorplan2d:rooms=64,seed=1",
+        build: |spec, pairs| {
+            crate::procedural2d::floorplan2d(
+                spec,
+                &crate::procedural2d::FloorplanParams::from_pairs(
+                    "floorplan2d",
+                    Default::default(),
+                    pairs,
+                )
+                .map_err(ProcError::Param)?,
+            )
+        },
+    },
+    Generator {
+        name: "cluster2d",
+        about: "2-D: dense cluster of segments in an empty walled field (teapot in a stadium)",
+        keys: crate::procedural2d::ClusterParams::KEYS,
+        example: "cluster2d:n=5000,ratio=1000,seed=1",
+        build: |spec, pairs| {
+            crate::procedural2d::cluster2d(
+                spec,
+                &crate::procedural2d::ClusterParams::from_pairs(
+                    "cluster2d",
+                    Default::default(),
+                    pairs,
+                )
+                .map_err(ProcError::Param)?,
+            )
+        },
+    },
 ];
 
 /// Every generator, in presentation order.
@@ -173,7 +227,7 @@ fn canonical_name(s: &AccelSpec) -> String {
     }
 }
 
-fn parse_count(v: &str, min: u64, max: u64) -> Result<u64, String> {
+pub(crate) fn parse_count(v: &str, min: u64, max: u64) -> Result<u64, String> {
     let x: u64 = parse_value(v, &format!("an integer in {min}..={max}"))?;
     if x < min || x > max {
         return Err(format!("expected an integer in {min}..={max}"));
@@ -181,7 +235,7 @@ fn parse_count(v: &str, min: u64, max: u64) -> Result<u64, String> {
     Ok(x)
 }
 
-fn parse_pos(v: &str, max: f64) -> Result<f64, String> {
+pub(crate) fn parse_pos(v: &str, max: f64) -> Result<f64, String> {
     let what = format!("a finite number in (0, {max}]");
     let x: f64 = parse_value(v, &what)?;
     if !(x.is_finite() && x > 0.0 && x <= max) {
@@ -190,7 +244,7 @@ fn parse_pos(v: &str, max: f64) -> Result<f64, String> {
     Ok(x)
 }
 
-fn parse_nonneg(v: &str, max: f64) -> Result<f64, String> {
+pub(crate) fn parse_nonneg(v: &str, max: f64) -> Result<f64, String> {
     let what = format!("a finite number in [0, {max}]");
     let x: f64 = parse_value(v, &what)?;
     if !(x.is_finite() && (0.0..=max).contains(&x)) {
@@ -199,7 +253,7 @@ fn parse_nonneg(v: &str, max: f64) -> Result<f64, String> {
     Ok(x)
 }
 
-fn check_size(spec: &str, tris: usize) -> Result<(), ProcError> {
+pub(crate) fn check_size(spec: &str, tris: usize) -> Result<(), ProcError> {
     if tris > MAX_PROCEDURAL_TRIANGLES {
         return Err(ProcError::Invalid {
             spec: spec.to_string(),

@@ -15,6 +15,10 @@
 //! primary batch of a shadow/diffuse set is exactly the primary set of that seed and count; more
 //! batches (with derived seeds) are traced until `count` secondary rays exist. Every ray has
 //! finite `org`/`dir`, a unit direction and `t_min = 0`.
+//!
+//! When the scene is 2-D ([`Scene::planar`]), every set lies in the plane z = 0 instead: see
+//! [`crate::rays2d`] (a camera fan, a light in the plane, in-plane diffuse directions, random rays
+//! through the 2-D box); the seeds, batches and hit-fraction rules are the same.
 
 use crate::accel::{par_intersect, DynAccel};
 use crate::geom::{Aabb, Hit, Ray};
@@ -401,22 +405,32 @@ pub fn generate_with(
     config: &RayConfig,
 ) -> Result<RaySet, RayError> {
     let bounds = scene.bounds();
-    let camera = match config.camera {
-        Some(c) => c,
-        None => {
+    let planar = scene.planar();
+    let camera = match (config.camera, planar) {
+        (Some(c), Some(_)) => crate::rays2d::flatten_camera(&c)?,
+        (Some(c), None) => c,
+        (None, _) => {
             if bounds.extent().max_element() <= 0.0 {
                 return Err(RayError::DegenerateBounds {
                     scene: scene.name().to_string(),
                     bounds,
                 });
             }
-            Camera::default_for(&bounds)
+            match planar {
+                Some(p) => crate::rays2d::default_camera(p),
+                None => Camera::default_for(&bounds),
+            }
         }
     };
     camera.validate()?;
     let light = match kind {
         RayKind::Shadow => {
-            let l = config.light.unwrap_or_else(|| default_light(&bounds));
+            let l = match (config.light, planar) {
+                (Some(l), Some(_)) => Vec3::new(l.x, l.y, 0.0),
+                (Some(l), None) => l,
+                (None, Some(p)) => crate::rays2d::default_light(p),
+                (None, None) => default_light(&bounds),
+            };
             if !l.is_finite() {
                 return Err(RayError::BadLight(l));
             }
@@ -434,10 +448,13 @@ pub fn generate_with(
         light,
         primary_traced: 0,
     };
-    match kind {
-        RayKind::Primary => set.rays = primary_rays(&camera, count, seed)?,
-        RayKind::Random => set.rays = random_rays(&bounds, count, seed),
-        RayKind::Shadow | RayKind::Diffuse => secondary(&mut set, scene, tracer)?,
+    match (kind, planar) {
+        (RayKind::Primary, _) => set.rays = any_primary_batch(scene, &camera, count, seed, 0)?,
+        (RayKind::Random, None) => set.rays = random_rays(&bounds, count, seed),
+        (RayKind::Random, Some(p)) => {
+            set.rays = crate::rays2d::random(p, count, &mut stream(seed, TAG_RANDOM, 0))
+        }
+        (RayKind::Shadow | RayKind::Diffuse, _) => secondary(&mut set, scene, tracer)?,
     }
     debug_assert_eq!(set.rays.len(), count);
     Ok(set)
@@ -461,6 +478,65 @@ pub fn random_rays(bounds: &Aabb, count: usize, seed: u64) -> Vec<Ray> {
         .collect()
 }
 
+/// A primary batch: the camera image for a mesh, the camera fan for a 2-D scene.
+fn any_primary_batch(
+    scene: &Scene,
+    camera: &Camera,
+    count: usize,
+    seed: u64,
+    batch: u64,
+) -> Result<Vec<Ray>, RayError> {
+    match scene.planar() {
+        None => primary_batch(camera, count, seed, batch),
+        Some(_) => {
+            camera.validate()?;
+            Ok(crate::rays2d::fan(
+                camera,
+                count,
+                &mut stream(seed, TAG_PRIMARY, batch),
+            ))
+        }
+    }
+}
+
+/// The shadow or diffuse ray of `set.kind` for a primary hit (`None` when the hit is unusable).
+fn secondary_ray(
+    set: &RaySet,
+    scene: &Scene,
+    ray: &Ray,
+    hit: &Hit,
+    rng: &mut Pcg64,
+) -> Option<Ray> {
+    if let Some(p) = scene.planar() {
+        let (o, n) = crate::rays2d::secondary_origin(p, ray, hit)?;
+        return match set.kind {
+            RayKind::Shadow => crate::rays2d::shadow(o, set.light.expect("shadow sets have a light")),
+            _ => Some(crate::rays2d::diffuse(o, n, rng)),
+        };
+    }
+    let (o, n) = secondary_origin(scene, ray, hit)?;
+    match set.kind {
+        RayKind::Shadow => {
+            let l = set.light.expect("shadow sets have a light");
+            let d = l.as_dvec3() - o.as_dvec3();
+            let dist = d.length();
+            let (dir, tmax) = ((d / dist).as_vec3(), (dist * (1.0 - 1e-4)) as f32);
+            if !(dist > 0.0 && dir.is_finite() && dir != Vec3::ZERO && tmax > 0.0 && tmax.is_finite())
+            {
+                return None;
+            }
+            Some(Ray::new(o, dir, 0.0, tmax))
+        }
+        _ => {
+            let d = cosine_hemisphere(n.as_dvec3(), rng).as_vec3();
+            if !(d.is_finite() && d != Vec3::ZERO) {
+                return None;
+            }
+            Some(Ray::new(o, d, 0.0, f32::INFINITY))
+        }
+    }
+}
+
 fn secondary(set: &mut RaySet, scene: &Scene, tracer: &dyn DynAccel) -> Result<(), RayError> {
     let count = set.count;
     let mut rng = stream(set.seed, TAG_SECONDARY, set.kind as u64);
@@ -478,7 +554,7 @@ fn secondary(set: &mut RaySet, scene: &Scene, tracer: &dyn DynAccel) -> Result<(
             let rate = out.len().max(1) as f64 / traced as f64;
             (((need as f64 / rate) * 1.1).ceil() as usize + 64).min(1 << 22)
         };
-        let prim = primary_batch(&set.camera, n, set.seed, batch)?;
+        let prim = any_primary_batch(scene, &set.camera, n, set.seed, batch)?;
         let hits = par_intersect(tracer, &prim);
         traced += n;
         for (ray, hit) in prim.iter().zip(&hits) {
@@ -494,32 +570,8 @@ fn secondary(set: &mut RaySet, scene: &Scene, tracer: &dyn DynAccel) -> Result<(
                     triangles: scene.num_triangles(),
                 });
             }
-            let Some((o, n)) = secondary_origin(scene, ray, hit) else {
+            let Some(r) = secondary_ray(set, scene, ray, hit, &mut rng) else {
                 continue;
-            };
-            let r = match set.kind {
-                RayKind::Shadow => {
-                    let l = set.light.expect("shadow sets have a light");
-                    let d = l.as_dvec3() - o.as_dvec3();
-                    let dist = d.length();
-                    let (dir, tmax) = ((d / dist).as_vec3(), (dist * (1.0 - 1e-4)) as f32);
-                    if !(dist > 0.0
-                        && dir.is_finite()
-                        && dir != Vec3::ZERO
-                        && tmax > 0.0
-                        && tmax.is_finite())
-                    {
-                        continue;
-                    }
-                    Ray::new(o, dir, 0.0, tmax)
-                }
-                _ => {
-                    let d = cosine_hemisphere(n.as_dvec3(), &mut rng).as_vec3();
-                    if !(d.is_finite() && d != Vec3::ZERO) {
-                        continue;
-                    }
-                    Ray::new(o, d, 0.0, f32::INFINITY)
-                }
             };
             out.push(r);
         }

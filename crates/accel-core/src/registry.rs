@@ -57,6 +57,28 @@ fn build_kdtree(
     }
 }
 
+fn build_quadtree(
+    scene: Arc<Scene>,
+    pairs: &[(String, String)],
+) -> Result<Box<dyn DynAccel>, SpecError> {
+    use crate::structures::quadtree::{QuadParams, QuadTree};
+    let p = QuadParams::from_pairs("quadtree", QuadParams::default(), pairs)?;
+    wrap("quadtree", QuadTree::build(scene, &p))
+}
+
+fn build_bruteforce2d(
+    scene: Arc<Scene>,
+    pairs: &[(String, String)],
+) -> Result<Box<dyn DynAccel>, SpecError> {
+    use crate::structures::bruteforce2d::{SegmentBruteForce, SegmentBruteForceParams};
+    let p = SegmentBruteForceParams::from_pairs(
+        "bruteforce2d",
+        SegmentBruteForceParams::default(),
+        pairs,
+    )?;
+    wrap("bruteforce2d", SegmentBruteForce::build(scene, &p))
+}
+
 /// All structures, in presentation order.
 pub(crate) static STRUCTURES: &[StructureInfo] = &[
     StructureInfo {
@@ -70,5 +92,17 @@ pub(crate) static STRUCTURES: &[StructureInfo] = &[
         about: "kd-tree of the notes: naive/SAH builds, 8-byte or wide nodes, recursive/iterative/stackless traversal",
         keys: crate::structures::kdtree::KdParams::KEYS,
         build: build_kdtree,
+    },
+    StructureInfo {
+        name: "quadtree",
+        about: "quadtree of the notes over 2-D segment scenes (segments2d, floorplan2d, cluster2d): leaves or inner placement",
+        keys: crate::structures::quadtree::QuadParams::KEYS,
+        build: build_quadtree,
+    },
+    StructureInfo {
+        name: "bruteforce2d",
+        about: "every ray against every segment's wall (the quadtree's reference; 2-D scenes only)",
+        keys: crate::structures::bruteforce2d::SegmentBruteForceParams::KEYS,
+        build: build_bruteforce2d,
     },
 ];

@@ -1,8 +1,10 @@
 //! Triangle scenes: positions, indices, bounds and a content hash, validated on construction.
 
 use crate::geom::Aabb;
+use crate::planar::Planar;
 use glam::Vec3;
 use std::fmt;
+use std::sync::Arc;
 
 /// Why a scene could not be built; every variant names where the problem is.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -72,6 +74,7 @@ pub struct Scene {
     indices: Vec<[u32; 3]>,
     bounds: Aabb,
     hash: u64,
+    planar: Option<Arc<Planar>>,
 }
 
 impl fmt::Debug for Scene {
@@ -82,6 +85,7 @@ impl fmt::Debug for Scene {
             .field("triangles", &self.indices.len())
             .field("bounds", &self.bounds)
             .field("hash", &format_args!("{:016x}", self.hash))
+            .field("segments", &self.planar.as_ref().map(|p| p.len()))
             .finish()
     }
 }
@@ -165,7 +169,29 @@ impl Scene {
             indices,
             bounds,
             hash,
+            planar: None,
         })
+    }
+
+    /// Attach the 2-D segments this scene is the extrusion of (see [`crate::planar`]); the
+    /// triangles, bounds and content hash are those of the extrusion and stay unchanged.
+    pub fn with_planar(mut self, planar: Arc<Planar>) -> Self {
+        self.planar = Some(planar);
+        self
+    }
+
+    /// The 2-D segments, when this scene is the extrusion of a 2-D scene.
+    pub fn planar(&self) -> Option<&Arc<Planar>> {
+        self.planar.as_ref()
+    }
+
+    /// 2 for an extruded 2-D scene, 3 for a mesh.
+    pub fn dims(&self) -> u8 {
+        if self.planar.is_some() {
+            2
+        } else {
+            3
+        }
     }
 
     /// Human-readable name (manifest name, procedural spec or file stem).

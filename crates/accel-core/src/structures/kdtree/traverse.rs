@@ -150,13 +150,13 @@ enum Step {
 }
 
 /// A per-call table of recently tested primitive ids.
-struct Mailbox<const ON: bool> {
+pub(crate) struct Mailbox<const ON: bool> {
     ids: [u32; MAILBOX],
 }
 
 impl<const ON: bool> Mailbox<ON> {
     #[inline(always)]
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Mailbox {
             ids: [u32::MAX; MAILBOX],
         }
@@ -164,7 +164,7 @@ impl<const ON: bool> Mailbox<ON> {
 
     /// Whether `id` was already tested by this ray (and record it otherwise).
     #[inline(always)]
-    fn seen(&mut self, id: u32) -> bool {
+    pub(crate) fn seen(&mut self, id: u32) -> bool {
         if !ON {
             return false;
         }
