@@ -84,6 +84,14 @@ fn list_scenes(dir: &std::path::Path) -> Result<()> {
     for e in entries {
         println!("{:<20} {:>10}  {}", e.name, e.triangles, e.description);
     }
+    println!();
+    println!("procedural generators (--scene NAME[:key=value,...]; *2d are 2-D segment scenes):");
+    for g in accel_core::procedural::generators() {
+        println!("  {:<12} {}  (e.g. {})", g.name, g.about, g.example);
+        for (k, d) in g.keys {
+            println!("      {k:<16} {d}");
+        }
+    }
     Ok(())
 }
 

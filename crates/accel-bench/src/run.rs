@@ -405,7 +405,18 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                 continue;
             }
             let t = Instant::now();
-            let acc = accel_core::spec::build_spec(spec, scene.clone())?;
+            let acc = match accel_core::spec::build_spec(spec, scene.clone()) {
+                Ok(acc) => acc,
+                // A structure that does not apply to the scene (2-D structure, 3-D mesh).
+                Err(accel_core::SpecError::Build {
+                    error: accel_core::BuildError::NotApplicable(why),
+                    ..
+                }) => {
+                    built.push(Err(format!("{} skipped: {why}", spec.name)));
+                    continue;
+                }
+                Err(e) => return Err(e.into()),
+            };
             let secs = t.elapsed().as_secs_f64();
             acc.validate().map_err(|e| {
                 anyhow::anyhow!(

@@ -137,6 +137,8 @@ pub struct SceneInfo {
     pub triangles: usize,
     /// Content hash (hex).
     pub hash: String,
+    /// 2 for an extruded 2-D segment scene (rays in the plane z = 0), 3 for a mesh.
+    pub dims: u8,
 }
 
 impl SceneInfo {
@@ -146,6 +148,7 @@ impl SceneInfo {
             name: s.name().to_string(),
             triangles: s.num_triangles(),
             hash: format!("{:016x}", s.content_hash()),
+            dims: s.dims(),
         }
     }
 }
