@@ -130,10 +130,7 @@ impl Planar {
 
     /// The 3-D box of the extrusion.
     pub fn bounds3(&self) -> Aabb {
-        Aabb::new(
-            self.min.extend(-self.height),
-            self.max.extend(self.height),
-        )
+        Aabb::new(self.min.extend(-self.height), self.max.extend(self.height))
     }
 
     /// The extruded 3-D scene carrying these segments (see the module docs for the layout).
@@ -297,7 +294,11 @@ mod tests {
         assert_eq!(s.num_triangles(), 2);
         assert_eq!(
             s.triangle(0),
-            [Vec3::new(0.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, 2.0)]
+            [
+                Vec3::new(0.0, 0.0, -2.0),
+                Vec3::new(2.0, 0.0, -2.0),
+                Vec3::new(2.0, 0.0, 2.0)
+            ]
         );
         assert_eq!(s.triangle(1)[2], Vec3::new(0.0, 0.0, 2.0));
         assert_eq!(s.planar().unwrap().len(), 1);

@@ -510,7 +510,9 @@ fn secondary_ray(
     if let Some(p) = scene.planar() {
         let (o, n) = crate::rays2d::secondary_origin(p, ray, hit)?;
         return match set.kind {
-            RayKind::Shadow => crate::rays2d::shadow(o, set.light.expect("shadow sets have a light")),
+            RayKind::Shadow => {
+                crate::rays2d::shadow(o, set.light.expect("shadow sets have a light"))
+            }
             _ => Some(crate::rays2d::diffuse(o, n, rng)),
         };
     }
@@ -521,7 +523,11 @@ fn secondary_ray(
             let d = l.as_dvec3() - o.as_dvec3();
             let dist = d.length();
             let (dir, tmax) = ((d / dist).as_vec3(), (dist * (1.0 - 1e-4)) as f32);
-            if !(dist > 0.0 && dir.is_finite() && dir != Vec3::ZERO && tmax > 0.0 && tmax.is_finite())
+            if !(dist > 0.0
+                && dir.is_finite()
+                && dir != Vec3::ZERO
+                && tmax > 0.0
+                && tmax.is_finite())
             {
                 return None;
             }

@@ -108,7 +108,7 @@ pub fn random(p: &Planar, count: usize, rng: &mut Pcg64) -> Vec<Ray> {
 pub fn secondary_origin(p: &Planar, ray: &Ray, hit: &Hit) -> Option<(DVec2, DVec2)> {
     let seg = p.segments().get(hit.prim as usize / 2)?;
     let (a, b) = (seg[0].as_dvec2(), seg[1].as_dvec2());
-    let s = if hit.prim % 2 == 0 {
+    let s = if hit.prim.is_multiple_of(2) {
         hit.u as f64 + hit.v as f64
     } else {
         hit.u as f64

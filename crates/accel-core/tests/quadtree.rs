@@ -11,9 +11,7 @@ use accel_core::rays::{self, RayKind};
 use accel_core::structures::bruteforce2d::{SegmentBruteForce, SegmentBruteForceParams};
 use accel_core::structures::kdtree::{CompactKdTree, KdParams};
 use accel_core::structures::quadtree::{Placement, QuadParams, QuadTree};
-use accel_core::{
-    Accel, Build, BuildError, Counts, Hit, NoCounters, Ray, Scene, Vec3, Watertight,
-};
+use accel_core::{Accel, Build, BuildError, Counts, Hit, NoCounters, Ray, Scene, Vec3, Watertight};
 use kdtree_support::{brute, hits_equal, rng};
 use rand::Rng;
 use std::sync::Arc;
@@ -33,7 +31,12 @@ fn quad(s: &Arc<Scene>, p: QuadParams) -> QuadTree {
 }
 
 fn flat(o: [f32; 2], d: [f32; 2], t_max: f32) -> Ray {
-    Ray::new(Vec3::new(o[0], o[1], 0.0), Vec3::new(d[0], d[1], 0.0), 0.0, t_max)
+    Ray::new(
+        Vec3::new(o[0], o[1], 0.0),
+        Vec3::new(d[0], d[1], 0.0),
+        0.0,
+        t_max,
+    )
 }
 
 /// Adversarial in-plane rays for the scene's quadtree cells: through the root centre and the
@@ -65,7 +68,11 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
             let z = zero(&mut r);
             out.push(flat([x, lo.y - ext.y], [z, sgn], f32::INFINITY));
             out.push(flat([x, mid(lo.y, hi.y)], [z, sgn], f32::INFINITY));
-            out.push(flat([x, if sgn > 0.0 { lo.y } else { hi.y }], [z, sgn], f32::INFINITY));
+            out.push(flat(
+                [x, if sgn > 0.0 { lo.y } else { hi.y }],
+                [z, sgn],
+                f32::INFINITY,
+            ));
         }
     }
     for &y in &ys {
@@ -73,7 +80,11 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
             let z = zero(&mut r);
             out.push(flat([lo.x - ext.x, y], [sgn, z], f32::INFINITY));
             out.push(flat([mid(lo.x, hi.x), y], [sgn, z], f32::INFINITY));
-            out.push(flat([if sgn > 0.0 { lo.x } else { hi.x }, y], [sgn, z], f32::INFINITY));
+            out.push(flat(
+                [if sgn > 0.0 { lo.x } else { hi.x }, y],
+                [sgn, z],
+                f32::INFINITY,
+            ));
         }
     }
     // Through cell corners (including the root centre) from random outside points and from
@@ -109,7 +120,11 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
     // Aimed at segment endpoints and midpoints (the diagonal of the wall quad).
     for _ in 0..n {
         let seg = p.segments()[r.gen_range(0..p.len())];
-        let q = if r.gen() { seg[r.gen_range(0..2)] } else { (seg[0] + seg[1]) * 0.5 };
+        let q = if r.gen() {
+            seg[r.gen_range(0..2)]
+        } else {
+            (seg[0] + seg[1]) * 0.5
+        };
         let o = [
             lo.x + (r.gen::<f32>() * 3.0 - 1.0) * ext.x,
             lo.y + (r.gen::<f32>() * 3.0 - 1.0) * ext.y,
@@ -190,7 +205,10 @@ fn ray_mix(s: &Arc<Scene>, bf: &SegmentBruteForce) -> Vec<Ray> {
     all.extend(adversarial(s, 200, 9));
     // 3-D rays out of the plane (vertices, edges, axis-parallel ±0, inside, bounded).
     all.extend(kdtree_support::rays(s, 600, 11));
-    let truth: Vec<Option<Hit>> = all.iter().map(|r| bf.intersect(r, &mut NoCounters)).collect();
+    let truth: Vec<Option<Hit>> = all
+        .iter()
+        .map(|r| bf.intersect(r, &mut NoCounters))
+        .collect();
     let extra = at_hits(&all, &truth);
     all.extend(extra);
     all
@@ -208,8 +226,15 @@ fn every_option_on_every_generator_matches_brute_force() {
         let s = scene(spec);
         let bf = brute2d(&s);
         let rays = ray_mix(&s, &bf);
-        let hits = rays.iter().filter(|r| bf.intersect(r, &mut NoCounters).is_some()).count();
-        assert!(hits > rays.len() / 4, "{spec}: only {hits} of {} rays hit", rays.len());
+        let hits = rays
+            .iter()
+            .filter(|r| bf.intersect(r, &mut NoCounters).is_some())
+            .count();
+        assert!(
+            hits > rays.len() / 4,
+            "{spec}: only {hits} of {} rays hit",
+            rays.len()
+        );
         let mut per_placement = Vec::new();
         for p in option_grid() {
             let q = quad(&s, p);
@@ -222,7 +247,9 @@ fn every_option_on_every_generator_matches_brute_force() {
                     "{spec} {p:?}: no culling"
                 );
                 per_placement.push(
-                    rays.iter().map(|r| q.intersect(r, &mut NoCounters)).collect::<Vec<_>>(),
+                    rays.iter()
+                        .map(|r| q.intersect(r, &mut NoCounters))
+                        .collect::<Vec<_>>(),
                 );
             }
         }
@@ -259,7 +286,10 @@ fn walls_on_cell_boundaries_and_rays_along_them() {
             rays.push(flat(o, d, f32::INFINITY));
         }
     }
-    let truth: Vec<_> = rays.iter().map(|r| bf.intersect(r, &mut NoCounters)).collect();
+    let truth: Vec<_> = rays
+        .iter()
+        .map(|r| bf.intersect(r, &mut NoCounters))
+        .collect();
     assert!(truth.iter().filter(|h| h.is_some()).count() > rays.len() / 2);
     let extra = at_hits(&rays, &truth);
     rays.extend(extra);
@@ -312,12 +342,23 @@ fn out_of_plane_rays_respect_the_wall_height() {
     let mut rays = Vec::new();
     for _ in 0..2000 {
         let o = Vec3::new(r.gen(), r.gen(), (r.gen::<f32>() - 0.5) * 4.0 * h);
-        let d = Vec3::new(r.gen::<f32>() - 0.5, r.gen::<f32>() - 0.5, r.gen::<f32>() - 0.5);
+        let d = Vec3::new(
+            r.gen::<f32>() - 0.5,
+            r.gen::<f32>() - 0.5,
+            r.gen::<f32>() - 0.5,
+        );
         rays.push(Ray::new(o, d, 0.0, f32::INFINITY));
     }
     // Vertical rays hit nothing (parallel to every wall).
-    rays.push(Ray::new(Vec3::new(0.5, 0.5, 3.0), Vec3::new(0.0, -0.0, -1.0), 0.0, f32::INFINITY));
-    assert!(bf.intersect(rays.last().unwrap(), &mut NoCounters).is_none());
+    rays.push(Ray::new(
+        Vec3::new(0.5, 0.5, 3.0),
+        Vec3::new(0.0, -0.0, -1.0),
+        0.0,
+        f32::INFINITY,
+    ));
+    assert!(bf
+        .intersect(rays.last().unwrap(), &mut NoCounters)
+        .is_none());
     let q = quad(&s, QuadParams::default());
     check(&q, &bf, &rays, "out of plane");
     // The wall kernel agrees with the 3-D watertight brute force on the extrusion.
@@ -327,17 +368,29 @@ fn out_of_plane_rays_respect_the_wall_height() {
         let t2 = bf.intersect(ray, &mut NoCounters);
         match (t2, t3) {
             (None, None) => same += 1,
-            (Some(a), Some(b)) if a.prim / 2 == b.prim / 2 && (a.t - b.t).abs() <= 1e-4 * a.t.abs() + 1e-6 => same += 1,
+            (Some(a), Some(b))
+                if a.prim / 2 == b.prim / 2 && (a.t - b.t).abs() <= 1e-4 * a.t.abs() + 1e-6 =>
+            {
+                same += 1
+            }
             _ => {}
         }
     }
-    assert!(same as f64 >= 0.995 * rays.len() as f64, "{same} of {}", rays.len());
+    assert!(
+        same as f64 >= 0.995 * rays.len() as f64,
+        "{same} of {}",
+        rays.len()
+    );
 }
 
 #[test]
 fn three_d_structures_run_on_the_extrusion() {
     // The kd-tree equals the 3-D brute force bit for bit on extruded 2-D scenes (in-plane rays).
-    for spec in ["segments2d:n=300,seed=2", "floorplan2d:rooms=9", "cluster2d:n=200,ratio=50"] {
+    for spec in [
+        "segments2d:n=300,seed=2",
+        "floorplan2d:rooms=9",
+        "cluster2d:n=200,ratio=50",
+    ] {
         let s = scene(spec);
         let bf = brute2d(&s);
         let mut rays: Vec<Ray> = Vec::new();
@@ -349,7 +402,11 @@ fn three_d_structures_run_on_the_extrusion() {
         let kd = CompactKdTree::<Watertight>::build(s.clone(), &KdParams::default()).unwrap();
         for (i, (r, want)) in rays.iter().zip(&truth).enumerate() {
             let got = kd.intersect(r, &mut NoCounters);
-            assert!(hits_equal(&got, want), "{spec}: ray {i} {} kd {got:?} bf {want:?}", r.to_hex());
+            assert!(
+                hits_equal(&got, want),
+                "{spec}: ray {i} {} kd {got:?} bf {want:?}",
+                r.to_hex()
+            );
         }
     }
 }
@@ -360,7 +417,10 @@ fn parameter_and_scene_errors() {
         .err()
         .unwrap()
         .to_string();
-    assert!(e.contains("needs a 2-D scene") && e.contains("segments2d") && e.contains("sphere"), "{e}");
+    assert!(
+        e.contains("needs a 2-D scene") && e.contains("segments2d") && e.contains("sphere"),
+        "{e}"
+    );
     let s = scene("segments2d:n=50");
     for (spec, key) in [
         ("quadtree:max_depth=33", "max_depth"),
@@ -379,14 +439,27 @@ fn parameter_and_scene_errors() {
     }
     // Over budget: refused with the figure.
     let big = scene("segments2d:n=20000,size=2");
-    let p = QuadParams { max_prims: 1, max_depth: 12, mem_limit: 1, ..QuadParams::default() };
+    let p = QuadParams {
+        max_prims: 1,
+        max_depth: 12,
+        mem_limit: 1,
+        ..QuadParams::default()
+    };
     match QuadTree::build(big, &p) {
-        Err(e @ BuildError::OverBudget { .. }) => assert!(e.to_string().contains("mem_limit"), "{e}"),
+        Err(e @ BuildError::OverBudget { .. }) => {
+            assert!(e.to_string().contains("mem_limit"), "{e}")
+        }
         Err(e) => panic!("unexpected {e}"),
         Ok(_) => panic!("a 1 MiB budget was not enforced"),
     }
     // Params round-trip into JSON.
-    let q = quad(&s, QuadParams { placement: Placement::Inner, ..QuadParams::default() });
+    let q = quad(
+        &s,
+        QuadParams {
+            placement: Placement::Inner,
+            ..QuadParams::default()
+        },
+    );
     let back: QuadParams = serde_json::from_value(q.params()).unwrap();
     assert_eq!(back.placement, Placement::Inner);
 }
@@ -395,31 +468,57 @@ fn parameter_and_scene_errors() {
 fn stats_and_structure() {
     let s = scene("segments2d:n=2000,seed=1");
     let leaves = quad(&s, QuadParams::default());
-    let inner = quad(&s, QuadParams { placement: Placement::Inner, ..QuadParams::default() });
+    let inner = quad(
+        &s,
+        QuadParams {
+            placement: Placement::Inner,
+            ..QuadParams::default()
+        },
+    );
     for q in [&leaves, &inner] {
         let st = q.stats();
         assert_eq!(st.nodes as usize, q.nodes().len());
         assert_eq!(st.references as usize, q.refs().len());
-        assert!(st.leaves > 1 && st.max_depth >= 3 && st.max_depth <= 16, "{st:?}");
+        assert!(
+            st.leaves > 1 && st.max_depth >= 3 && st.max_depth <= 16,
+            "{st:?}"
+        );
         assert!(st.bytes >= st.nodes * 32);
     }
     // Leaves duplicate straddlers, inner keeps each segment once.
     assert!(leaves.stats().references > 2000);
     assert_eq!(inner.stats().references, 2000);
     // max_depth = 0: a single leaf holding everything.
-    let one = quad(&s, QuadParams { max_depth: 0, ..QuadParams::default() });
+    let one = quad(
+        &s,
+        QuadParams {
+            max_depth: 0,
+            ..QuadParams::default()
+        },
+    );
     assert_eq!((one.stats().nodes, one.stats().references), (1, 2000));
 }
 
 #[test]
 fn generators_are_deterministic_and_check_params() {
-    for spec in ["segments2d:n=500,seed=9", "floorplan2d:rooms=20,seed=3", "cluster2d:n=400,ratio=30,seed=2"] {
+    for spec in [
+        "segments2d:n=500,seed=9",
+        "floorplan2d:rooms=20,seed=3",
+        "cluster2d:n=400,ratio=30,seed=2",
+    ] {
         let (a, b) = (scene(spec), scene(spec));
         assert_eq!(a.content_hash(), b.content_hash(), "{spec}");
-        assert_eq!(a.planar().unwrap().segments(), b.planar().unwrap().segments());
+        assert_eq!(
+            a.planar().unwrap().segments(),
+            b.planar().unwrap().segments()
+        );
         assert_eq!(a.dims(), 2);
         let other = scene(&spec.replace("seed=", "seed=1"));
-        assert_ne!(a.content_hash(), other.content_hash(), "{spec}: seed ignored");
+        assert_ne!(
+            a.content_hash(),
+            other.content_hash(),
+            "{spec}: seed ignored"
+        );
         // No degenerate segment; the extrusion's triangles 2i, 2i+1 are segment i's wall.
         let p = a.planar().unwrap();
         for (i, [u, v]) in p.segments().iter().enumerate() {
@@ -440,7 +539,10 @@ fn generators_are_deterministic_and_check_params() {
         ("cluster2d:n=abc", "n"),
         ("cluster2d:m=1", "m"),
     ] {
-        let e = generate(spec).err().unwrap_or_else(|| panic!("{spec} accepted")).to_string();
+        let e = generate(spec)
+            .err()
+            .unwrap_or_else(|| panic!("{spec} accepted"))
+            .to_string();
         assert!(e.contains(key), "{spec}: {e}");
     }
 }
@@ -453,7 +555,11 @@ fn ray_sets_lie_in_the_plane() {
         let set = rays::generate(kind, &s, 1000, 3, &bf).unwrap();
         assert_eq!(set.rays.len(), 1000);
         for r in &set.rays {
-            assert!(r.org.z == 0.0 && r.dir.z.to_bits() == 0, "{kind:?}: {}", r.to_hex());
+            assert!(
+                r.org.z == 0.0 && r.dir.z.to_bits() == 0,
+                "{kind:?}: {}",
+                r.to_hex()
+            );
             assert!((r.dir.length() - 1.0).abs() < 1e-5 && r.org.is_finite());
         }
         let again = rays::generate(kind, &s, 1000, 3, &bf).unwrap();

@@ -82,7 +82,11 @@ fn quadtree_agrees_with_embree_on_extruded_walls() {
                     let c = compare(ename, &s, &rays, &q, e);
                     assert_eq!(c.verdicts.total(), 4000);
                     let f = c.verdicts.agree_or_tie_fraction();
-                    let bar = if ename == "embree-robust" { 0.9999 } else { 0.999 };
+                    let bar = if ename == "embree-robust" {
+                        0.9999
+                    } else {
+                        0.999
+                    };
                     assert!(
                         f >= bar,
                         "{spec} {placement:?} {kind:?} vs {ename}: {f} {:?} worst {:?}",
@@ -97,7 +101,11 @@ fn quadtree_agrees_with_embree_on_extruded_walls() {
 
 #[test]
 fn three_d_brute_force_on_the_extrusion_matches_the_wall_kernel() {
-    for spec in ["segments2d:n=800,seed=5", "floorplan2d:rooms=25,seed=2", "cluster2d:n=600,ratio=100"] {
+    for spec in [
+        "segments2d:n=800,seed=5",
+        "floorplan2d:rooms=25,seed=2",
+        "cluster2d:n=600,ratio=100",
+    ] {
         let s = scene(spec);
         let bf2 = SegmentBruteForce::build(s.clone(), &SegmentBruteForceParams::default()).unwrap();
         let bf3 = BruteForce::<Watertight>::build(s.clone(), &BruteForceParams::default()).unwrap();

@@ -419,7 +419,9 @@ impl QuadTree {
                 continue;
             }
             if self.params.placement == Placement::Leaves && n.count != 0 {
-                return Err(format!("inner node {i} holds segments with placement=leaves"));
+                return Err(format!(
+                    "inner node {i} holds segments with placement=leaves"
+                ));
             }
             if depth >= MAX_DEPTH {
                 return Err(format!("node {i} below the depth limit {MAX_DEPTH}"));
