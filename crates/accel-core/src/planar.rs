@@ -22,10 +22,12 @@
 //!
 //! ```text
 //! e = b − a,  w = a − o.xy,  den = d.x·e.y − d.y·e.x
-//! t = (w.x·e.y − w.y·e.x) / den,   s = (w.x·d.y − w.y·d.x) / den
+//! sn = w.x·d.y − w.y·d.x,   t = (w.x·e.y − w.y·e.x) / den
 //! ```
 //!
-//! then `t` is rounded once to f32 and the interval test is done on that f32. `den == 0` (ray
+//! the segment test `s = sn/den ∈ [0, 1]` is decided on `sn` and `den` by signs and one
+//! comparison (no division), then `t` is rounded once to f32 and the interval test is done on that
+//! f32; `s = sn/den` (clamped to [0, 1]) is computed only for an accepted hit's barycentrics. `den == 0` (ray
 //! parallel to the wall, including vertical rays and zero-length segments) is a miss, as for a
 //! ray lying in a triangle's plane. Error: products of f32 are exact in f64 and `e`, `w` are exact
 //! unless the operands' exponents differ by more than 29, so `den` carries one f64 rounding and
@@ -201,8 +203,14 @@ pub fn intersect_segment(
     }
     let wx = ax - pre.o[0];
     let wy = ay - pre.o[1];
-    let s = (wx * dy - wy * dx) / den;
-    if !(0.0..=1.0).contains(&s) {
+    // s = sn / den ∈ [0, 1], decided on the f64 numerator and denominator (no division).
+    let sn = wx * dy - wy * dx;
+    let inside = if den > 0.0 {
+        sn >= 0.0 && sn <= den
+    } else {
+        sn <= 0.0 && sn >= den
+    };
+    if !inside {
         return None;
     }
     let t64 = (wx * ey - wy * ex) / den;
@@ -216,6 +224,7 @@ pub fn intersect_segment(
         return None;
     }
     let zeta = (z + h) / (2.0 * h);
+    let s = (sn / den).clamp(0.0, 1.0);
     Some(if zeta <= s {
         SegHit {
             t,

@@ -72,7 +72,7 @@ pub struct QuadParams {
 impl Default for QuadParams {
     fn default() -> Self {
         QuadParams {
-            max_prims: 4,
+            max_prims: 8,
             max_depth: 16,
             placement: Placement::Leaves,
             mailbox: true,
@@ -83,7 +83,7 @@ impl Default for QuadParams {
 
 impl ParamSet for QuadParams {
     const KEYS: &'static [(&'static str, &'static str)] = &[
-        ("max_prims", "leaf size limit, 1..=1048576 (default 4)"),
+        ("max_prims", "leaf size limit, 1..=1048576 (default 8)"),
         (
             "max_depth",
             "depth limit, 0..=32 (the traversal stack and f32 cells hold 32 levels; default 16)",

@@ -144,6 +144,12 @@ impl QuadTree {
     }
 
     /// Push the non-empty children of `n` that the ray touches within `[tn, tf]`, nearest on top.
+    ///
+    /// The same slab test as [`Ctx::clip`] on each child cell, sharing the crossings: per axis the
+    /// ray's parameters at the cell's lower bound, the split (the first child's upper corner) and
+    /// the upper bound are computed once, each half's interval is ordered, and a NaN crossing
+    /// (origin on that line, ±0 component) leaves that axis unconstrained — bit for bit the values
+    /// `clip` computes for the child boxes.
     #[inline(always)]
     fn push_children(
         &self,
@@ -154,22 +160,46 @@ impl QuadTree {
         stack: &mut [(u32, f32, f32); STACK],
         sp: &mut usize,
     ) {
+        let split = self.nodes[n.first as usize].max;
+        let mut halves = [[(0f32, 0f32); 2]; 2];
+        for a in 0..2 {
+            let b = [n.min[a], split[a], n.max[a]];
+            let t = b.map(|b| (b - x.org[a]) * x.inv[a]);
+            for h in 0..2 {
+                let (p, q) = (t[h], t[h + 1]);
+                halves[a][h] = if p.is_nan() || q.is_nan() {
+                    (f32::NEG_INFINITY, f32::INFINITY)
+                } else if p > q {
+                    (q, p)
+                } else {
+                    (p, q)
+                };
+            }
+        }
         let mut hits = [(0u32, 0f32, 0f32); 4];
         let mut m = 0;
         for k in 0..4 {
             if n.mask >> k & 1 == 0 {
                 continue;
             }
-            let i = n.first + k as u32;
-            let c = &self.nodes[i as usize];
-            if let Some((a, b)) = x.clip(&c.min, &c.max, tn, tf) {
+            let (hx, hy) = (halves[0][k & 1], halves[1][k >> 1]);
+            let a = tn.max(hx.0).max(hy.0);
+            let b = tf.min(hx.1).min(hy.1);
+            let entry = if a <= b {
+                Some((a, b))
+            } else if a <= b + x.slack + crate::conservative::KAPPA * a.abs().max(b.abs()) {
+                Some((a, a))
+            } else {
+                None
+            };
+            if let Some((a, b)) = entry {
                 // Insertion by entry, farthest first.
                 let mut j = m;
                 while j > 0 && hits[j - 1].1 < a {
                     hits[j] = hits[j - 1];
                     j -= 1;
                 }
-                hits[j] = (i, a, b);
+                hits[j] = (n.first + k as u32, a, b);
                 m += 1;
             }
         }
