@@ -39,20 +39,13 @@ fn flat(o: [f32; 2], d: [f32; 2], t_max: f32) -> Ray {
     )
 }
 
-/// Adversarial in-plane rays for the scene's quadtree cells: through the root centre and the
-/// corners of the cells of the first levels (from outside and from inside), along every mid-line
-/// of those levels with ±0 components both ways, origins on the box edges and corners, random
-/// rays from outside, bounded rays ending exactly at a wall hit and just past cell boundaries.
-fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
+/// Cell boundary coordinates of the first 5 levels of the scene's quadtree, as the builder
+/// computes them (`0.5·lo + 0.5·hi` in f32).
+fn cell_lines(s: &Scene) -> (Vec<f32>, Vec<f32>) {
     let p = s.planar().unwrap();
-    let (lo, hi) = (p.min(), p.max());
-    let ext = hi - lo;
-    let mut r = rng(seed);
-    let mut out = Vec::new();
     let mid = |a: f32, b: f32| 0.5 * a + 0.5 * b;
-    // Cell boundary coordinates of levels 0..4, computed as the builder does.
-    let mut xs = vec![lo.x, hi.x];
-    let mut ys = vec![lo.y, hi.y];
+    let mut xs = vec![p.min().x, p.max().x];
+    let mut ys = vec![p.min().y, p.max().y];
     for _ in 0..4 {
         let nx: Vec<f32> = xs.windows(2).map(|w| mid(w[0], w[1])).collect();
         let ny: Vec<f32> = ys.windows(2).map(|w| mid(w[0], w[1])).collect();
@@ -61,10 +54,22 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
         xs.sort_by(f32::total_cmp);
         ys.sort_by(f32::total_cmp);
     }
+    (xs, ys)
+}
+
+/// Along every mid-line of the first levels (and the box edges), both ways, with ±0 components,
+/// from outside, from the box centre line and from the box edge.
+fn midline_rays(s: &Scene, seed: u64) -> Vec<Ray> {
+    let p = s.planar().unwrap();
+    let (lo, hi) = (p.min(), p.max());
+    let ext = hi - lo;
+    let (xs, ys) = cell_lines(s);
+    let mut r = rng(seed);
     let zero = |r: &mut rand_pcg::Pcg64| if r.gen() { 0.0f32 } else { -0.0 };
+    let mid = |a: f32, b: f32| 0.5 * a + 0.5 * b;
+    let mut out = Vec::new();
     for &x in &xs {
         for sgn in [1.0f32, -1.0] {
-            // Along the vertical line x, both ways, with ±0 x components, from outside and inside.
             let z = zero(&mut r);
             out.push(flat([x, lo.y - ext.y], [z, sgn], f32::INFINITY));
             out.push(flat([x, mid(lo.y, hi.y)], [z, sgn], f32::INFINITY));
@@ -87,10 +92,23 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
             ));
         }
     }
-    // Through cell corners (including the root centre) from random outside points and from
-    // the corners themselves, and diagonals through corner grids.
-    for _ in 0..n {
-        let c = [xs[r.gen_range(0..xs.len())], ys[r.gen_range(0..ys.len())]];
+    out
+}
+
+/// Through cell corners (the root centre among them) from outside, from the corners themselves,
+/// and from corner to corner.
+fn corner_rays(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
+    let ext = s.planar().unwrap().max() - s.planar().unwrap().min();
+    let (xs, ys) = cell_lines(s);
+    let mut r = rng(seed);
+    let mut out = Vec::new();
+    let centre = [xs[xs.len() / 2], ys[ys.len() / 2]];
+    for k in 0..n {
+        let c = if k % 4 == 0 {
+            centre
+        } else {
+            [xs[r.gen_range(0..xs.len())], ys[r.gen_range(0..ys.len())]]
+        };
         let a = r.gen::<f32>() * std::f32::consts::TAU;
         let o = [c[0] - 2.0 * ext.x * a.cos(), c[1] - 2.0 * ext.y * a.sin()];
         out.push(flat(o, [c[0] - o[0], c[1] - o[1]], f32::INFINITY));
@@ -100,7 +118,16 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
             out.push(flat(c, [c2[0] - c[0], c2[1] - c[1]], f32::INFINITY));
         }
     }
-    // Origins on box edges, pointing inwards-ish; random outside rays.
+    out
+}
+
+/// Origins on the box edges (random directions) and outside the box.
+fn edge_rays(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
+    let p = s.planar().unwrap();
+    let (lo, hi) = (p.min(), p.max());
+    let ext = hi - lo;
+    let mut r = rng(seed);
+    let mut out = Vec::new();
     for _ in 0..n {
         let t: f32 = r.gen();
         let o = match r.gen_range(0..4) {
@@ -117,21 +144,80 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
         ];
         out.push(flat(o, [a.sin(), a.cos()], f32::INFINITY));
     }
-    // Aimed at segment endpoints and midpoints (the diagonal of the wall quad).
-    for _ in 0..n {
-        let seg = p.segments()[r.gen_range(0..p.len())];
-        let q = if r.gen() {
-            seg[r.gen_range(0..2)]
-        } else {
-            (seg[0] + seg[1]) * 0.5
-        };
-        let o = [
-            lo.x + (r.gen::<f32>() * 3.0 - 1.0) * ext.x,
-            lo.y + (r.gen::<f32>() * 3.0 - 1.0) * ext.y,
-        ];
-        out.push(flat(o, [q.x - o[0], q.y - o[1]], f32::INFINITY));
-    }
     out
+}
+
+/// Aimed at segment endpoints and midpoints (the midpoint is on the wall quad's diagonal).
+fn aimed_rays(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
+    let p = s.planar().unwrap();
+    let (lo, ext) = (p.min(), p.max() - p.min());
+    let mut r = rng(seed);
+    (0..n)
+        .map(|_| {
+            let seg = p.segments()[r.gen_range(0..p.len())];
+            let q = if r.gen() {
+                seg[r.gen_range(0..2)]
+            } else {
+                (seg[0] + seg[1]) * 0.5
+            };
+            let o = [
+                lo.x + (r.gen::<f32>() * 3.0 - 1.0) * ext.x,
+                lo.y + (r.gen::<f32>() * 3.0 - 1.0) * ext.y,
+            ];
+            flat(o, [q.x - o[0], q.y - o[1]], f32::INFINITY)
+        })
+        .collect()
+}
+
+/// All adversarial in-plane rays.
+fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
+    let mut out = midline_rays(s, seed);
+    out.extend(corner_rays(s, n, seed + 1));
+    out.extend(edge_rays(s, n, seed + 2));
+    out.extend(aimed_rays(s, n, seed + 3));
+    out
+}
+
+/// Check a ray family (plus its bounded copies at the hits) on two scenes, every option.
+fn check_family(label: &str, family: impl Fn(&Scene) -> Vec<Ray>) {
+    for spec in ["segments2d:n=300,seed=6", "floorplan2d:rooms=16,seed=3"] {
+        let s = scene(spec);
+        let bf = brute2d(&s);
+        let mut rays = family(&s);
+        let truth: Vec<_> = rays
+            .iter()
+            .map(|r| bf.intersect(r, &mut NoCounters))
+            .collect();
+        assert!(
+            truth.iter().any(|h| h.is_some()),
+            "{label} {spec}: no ray hits"
+        );
+        let extra = at_hits(&rays, &truth);
+        rays.extend(extra);
+        for p in option_grid() {
+            check(&quad(&s, p), &bf, &rays, &format!("{label} {spec} {p:?}"));
+        }
+    }
+}
+
+#[test]
+fn rays_along_mid_lines_with_signed_zeros() {
+    check_family("mid-lines", |s| midline_rays(s, 1));
+}
+
+#[test]
+fn rays_through_root_centre_and_cell_corners() {
+    check_family("corners", |s| corner_rays(s, 200, 2));
+}
+
+#[test]
+fn origins_on_box_edges_and_outside() {
+    check_family("edges", |s| edge_rays(s, 200, 3));
+}
+
+#[test]
+fn rays_at_segment_ends_and_wall_diagonals() {
+    check_family("aimed", |s| aimed_rays(s, 300, 4));
 }
 
 /// Bounded copies ending exactly at the brute-force hit and one ulp before it, and rays starting
