@@ -529,3 +529,63 @@ impl Accel for QuadTree {
         self.check()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tree(placement: Placement) -> QuadTree {
+        let s = Arc::new(crate::procedural::generate("segments2d:n=300,seed=2").unwrap());
+        let q = QuadTree::build(
+            s,
+            &QuadParams {
+                placement,
+                max_prims: 2,
+                ..QuadParams::default()
+            },
+        )
+        .unwrap();
+        q.validate().unwrap();
+        q
+    }
+
+    #[test]
+    fn validate_finds_corruption() {
+        for placement in [Placement::Leaves, Placement::Inner] {
+            // A dropped reference: some leaf (or node) loses a segment it touches.
+            let mut q = tree(placement);
+            let i = q.nodes.iter().position(|n| n.count > 1).unwrap();
+            q.nodes[i].count -= 1;
+            let e = q.validate().unwrap_err();
+            assert!(e.contains("touches leaf") || e.contains("mask"), "{e}");
+            // A wrong child mask.
+            let mut q = tree(placement);
+            q.nodes[0].mask ^= 1;
+            assert!(q.validate().unwrap_err().contains("mask"));
+            // A child cell that is not the parent's quarter.
+            let mut q = tree(placement);
+            let f = q.nodes[0].first as usize;
+            q.nodes[f].max[0] = q.nodes[0].max[0];
+            assert!(q.validate().unwrap_err().contains("not the cell"));
+            // Unsorted references.
+            let mut q = tree(placement);
+            let i = q.nodes.iter().position(|n| n.count > 1).unwrap();
+            let s = q.nodes[i].start as usize;
+            q.refs.swap(s, s + 1);
+            assert!(q.validate().unwrap_err().contains("ascending"));
+        }
+    }
+
+    #[test]
+    fn child_cells_tile_the_parent() {
+        let (lo, hi) = ([0.0f32, 1.0], [3.0f32, 1.0 + 1e-7]);
+        // y cannot be split (the centre rounds onto a bound): only the lower children exist.
+        assert!(child_cell(lo, hi, 2).is_none() && child_cell(lo, hi, 3).is_none());
+        let (a, b) = (
+            child_cell(lo, hi, 0).unwrap(),
+            child_cell(lo, hi, 1).unwrap(),
+        );
+        assert_eq!((a.1[0], b.0[0]), (1.5, 1.5));
+        assert_eq!((a.0[1], a.1[1]), (lo[1], hi[1]));
+    }
+}
