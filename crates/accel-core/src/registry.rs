@@ -57,6 +57,18 @@ fn build_kdtree(
     }
 }
 
+fn build_octree(
+    scene: Arc<Scene>,
+    pairs: &[(String, String)],
+) -> Result<Box<dyn DynAccel>, SpecError> {
+    use crate::structures::octree::{Octree, OctreeParams};
+    let p = OctreeParams::from_pairs("octree", OctreeParams::default(), pairs)?;
+    match p.kernel {
+        KernelKind::MollerTrumbore => wrap("octree", Octree::<MollerTrumbore>::build(scene, &p)),
+        KernelKind::Watertight => wrap("octree", Octree::<Watertight>::build(scene, &p)),
+    }
+}
+
 /// All structures, in presentation order.
 pub(crate) static STRUCTURES: &[StructureInfo] = &[
     StructureInfo {
@@ -70,5 +82,11 @@ pub(crate) static STRUCTURES: &[StructureInfo] = &[
         about: "kd-tree of the notes: naive/SAH builds, 8-byte or wide nodes, recursive/iterative/stackless traversal",
         keys: crate::structures::kdtree::KdParams::KEYS,
         build: build_kdtree,
+    },
+    StructureInfo {
+        name: "octree",
+        about: "octree of the notes: 8 equal children, triangles in leaves or at inner nodes, front-to-back traversal",
+        keys: crate::structures::octree::OctreeParams::KEYS,
+        build: build_octree,
     },
 ];

@@ -3,3 +3,4 @@
 
 pub mod bruteforce;
 pub mod kdtree;
+pub mod octree;

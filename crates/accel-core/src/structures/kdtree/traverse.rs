@@ -150,13 +150,13 @@ enum Step {
 }
 
 /// A per-call table of recently tested primitive ids.
-struct Mailbox<const ON: bool> {
+pub(crate) struct Mailbox<const ON: bool> {
     ids: [u32; MAILBOX],
 }
 
 impl<const ON: bool> Mailbox<ON> {
     #[inline(always)]
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Mailbox {
             ids: [u32::MAX; MAILBOX],
         }
@@ -164,7 +164,7 @@ impl<const ON: bool> Mailbox<ON> {
 
     /// Whether `id` was already tested by this ray (and record it otherwise).
     #[inline(always)]
-    fn seen(&mut self, id: u32) -> bool {
+    pub(crate) fn seen(&mut self, id: u32) -> bool {
         if !ON {
             return false;
         }
@@ -180,16 +180,16 @@ impl<const ON: bool> Mailbox<ON> {
 
 /// The best hit so far; `prim == u32::MAX` means none, and `t` is then the ray's `t_max`.
 #[derive(Clone, Copy)]
-struct Best {
-    t: f32,
-    prim: u32,
-    u: f32,
-    v: f32,
+pub(crate) struct Best {
+    pub(crate) t: f32,
+    pub(crate) prim: u32,
+    pub(crate) u: f32,
+    pub(crate) v: f32,
 }
 
 impl Best {
     #[inline(always)]
-    fn hit(&self) -> Option<Hit> {
+    pub(crate) fn hit(&self) -> Option<Hit> {
         (self.prim != u32::MAX).then_some(Hit {
             t: self.t,
             prim: self.prim,

@@ -1,0 +1,299 @@
+//! Octree construction: depth-first, children of a node stored contiguously (only the non-empty
+//! ones, in child-index order), references in depth-first order.
+//!
+//! Cells are exact: a node's mid-plane on axis `a` is `min·0.5 + max·0.5` in f32 (the same
+//! expression in the build, the traversal and `validate()`), and a child is the closed box between
+//! the parent's face and the mid-plane. An axis whose mid-plane does not fall strictly inside
+//! the cell (a flat scene box, or a cell one ulp wide) is not split: its mid is stored as NaN, the
+//! children on its upper side do not exist, and the lower ones span the whole range.
+//!
+//! # Stop rules
+//!
+//! A node becomes a leaf when it holds at most `max_prims` triangles, at `max_depth`, when no
+//! axis can be split, or when subdividing is useless: with `placement=leaves`, when at least two
+//! children would be non-empty and every non-empty child would receive all of the node's
+//! triangles (the split would only duplicate references); with `placement=inner`, when no
+//! triangle would be passed down (every one straddles); and, for both, when the split does not
+//! pay by a local cost estimate: `ct + kept + Σ_c p_c·n_c ≥ n`, with `n_c` the triangles
+//! passed to child `c`, `kept` those kept at the node, `p_c` the child's share of the node's
+//! surface area and `ct` the cost of visiting a node relative to one triangle test (parameter
+//! `ct`). Without the cost rule a vertex of valence above `max_prims` makes every cell around it
+//! split down to `max_depth` (a chain of `8·max_depth` nodes per vertex).
+
+use super::node::{child_cell, mid_planes, OctNode};
+use super::params::{OctreeParams, Placement, MAX_NODE_REFS};
+use crate::accel::{check_budget, BuildError};
+use crate::conservative::tri_overlaps_box;
+use crate::geom::Aabb;
+use glam::Vec3;
+
+/// Bytes per reference: the id and the triangle copy in reference order.
+pub(crate) const REF_BYTES: usize = 4 + std::mem::size_of::<[Vec3; 3]>();
+
+/// Whether triangle `tri` with bounds `tb` may touch the closed cell `cell`: its bounds must meet
+/// the cell; bounds inside the cell mean yes; otherwise [`tri_overlaps_box`] decides. Never
+/// `false` for a triangle that touches the cell (both shortcuts are exact).
+#[inline]
+pub(crate) fn overlaps(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> bool {
+    if tb.min.cmpgt(cell.max).any() || tb.max.cmplt(cell.min).any() {
+        return false;
+    }
+    if tb.min.cmpge(cell.min).all() && tb.max.cmple(cell.max).all() {
+        return true;
+    }
+    tri_overlaps_box(tri, cell)
+}
+
+/// For triangle `i`, the bit set of the node's children (slots 0..8) it overlaps.
+#[inline]
+pub(crate) fn child_slots(
+    tri: &[Vec3; 3],
+    tb: &Aabb,
+    cell: &Aabb,
+    mid: &[f32; 3],
+    mask_possible: u8,
+) -> u8 {
+    // Candidate halves per axis from the bounds (exact, closed).
+    let mut cand = mask_possible;
+    for (a, &m) in mid.iter().enumerate() {
+        if m.is_nan() {
+            continue;
+        }
+        let bit = 1u8 << a;
+        let lower = tb.min[a] <= m;
+        let upper = tb.max[a] >= m;
+        for s in 0..8u8 {
+            let up = s & bit != 0;
+            if (up && !upper) || (!up && !lower) {
+                cand &= !(1 << s);
+            }
+        }
+    }
+    let mut out = 0u8;
+    let mut bits = cand;
+    while bits != 0 {
+        let s = bits.trailing_zeros() as u8;
+        bits &= bits - 1;
+        if overlaps(tri, tb, &child_cell(cell, mid, s)) {
+            out |= 1 << s;
+        }
+    }
+    out
+}
+
+/// The slots that exist for a node with these mid-planes (upper halves of unsplit axes do not).
+#[inline]
+pub(crate) fn possible_slots(mid: &[f32; 3]) -> u8 {
+    let mut m = 0u8;
+    for s in 0..8u8 {
+        if (0..3).all(|a| s & (1 << a) == 0 || !mid[a].is_nan()) {
+            m |= 1 << s;
+        }
+    }
+    m
+}
+
+/// The builder's output.
+pub(crate) struct Built {
+    pub nodes: Vec<OctNode>,
+    pub ref_ids: Vec<u32>,
+}
+
+struct Builder<'a> {
+    tris: &'a [[Vec3; 3]],
+    bounds: Vec<Aabb>,
+    p: &'a OctreeParams,
+    nodes: Vec<OctNode>,
+    ref_ids: Vec<u32>,
+    /// Bytes that do not depend on the tree (triangle copy by id).
+    fixed_bytes: f64,
+    /// Ids held by the lists of the nodes on the current path (temporary memory).
+    pending: usize,
+}
+
+/// Build the octree over `tris` in the root cell `root`.
+pub(crate) fn build(tris: &[[Vec3; 3]], root: Aabb, p: &OctreeParams) -> Result<Built, BuildError> {
+    let n = tris.len();
+    let tri_bytes = (n * std::mem::size_of::<[Vec3; 3]>()) as f64;
+    let bounds_bytes = (n * std::mem::size_of::<Aabb>()) as f64;
+    // The least the build needs: triangle copy, bounds, one reference per triangle, the root.
+    check_budget(
+        &format!("octree over {n} triangles (at least one reference each)"),
+        tri_bytes + bounds_bytes + (n * (REF_BYTES + 4)) as f64 + 64.0,
+        "mem_limit",
+        p.mem_limit,
+    )?;
+    let mut b = Builder {
+        tris,
+        bounds: tris.iter().map(Aabb::from_points).collect(),
+        p,
+        nodes: vec![OctNode::default()],
+        ref_ids: Vec::new(),
+        fixed_bytes: tri_bytes + bounds_bytes,
+        pending: 0,
+    };
+    let ids: Vec<u32> = (0..n as u32).collect();
+    b.node(0, root, ids, 0)?;
+    Ok(Built {
+        nodes: b.nodes,
+        ref_ids: b.ref_ids,
+    })
+}
+
+impl Builder<'_> {
+    /// The cost rule: split only if `ct + kept + Σ_c p_c·n_c < n`, with `p_c` the ratio of the
+    /// child's surface area to the node's (the chance that a ray through the node visits it).
+    fn pays(
+        &self,
+        cell: &Aabb,
+        mid: &[f32; 3],
+        lists: &[Vec<u32>; 8],
+        kept: usize,
+        n: usize,
+    ) -> bool {
+        let area = |b: &Aabb| {
+            let e = (b.max - b.min).as_dvec3();
+            e.x * e.y + e.y * e.z + e.z * e.x
+        };
+        let pa = area(cell);
+        if pa <= 0.0 {
+            // A flat-in-two-axes (or point) cell: fall back to counts.
+            let sum: usize = lists.iter().map(Vec::len).sum();
+            return kept + sum < n * 8;
+        }
+        let mut cost = self.p.ct as f64 + kept as f64;
+        for (s, l) in lists.iter().enumerate() {
+            if !l.is_empty() {
+                cost += area(&child_cell(cell, mid, s as u8)) / pa * l.len() as f64;
+            }
+        }
+        cost < n as f64
+    }
+
+    fn check(&self, depth: u32) -> Result<(), BuildError> {
+        let bytes = self.fixed_bytes
+            + (self.nodes.len() * std::mem::size_of::<OctNode>()) as f64
+            + (self.ref_ids.len() * REF_BYTES) as f64
+            + (self.pending * 4) as f64;
+        check_budget(
+            &format!(
+                "octree (max_depth={}, max_prims={}; {} nodes, {} references so far at depth {depth})",
+                self.p.max_depth,
+                self.p.max_prims,
+                self.nodes.len(),
+                self.ref_ids.len()
+            ),
+            bytes,
+            "mem_limit",
+            self.p.mem_limit,
+        )?;
+        if self.nodes.len() >= u32::MAX as usize / 2 || self.ref_ids.len() >= u32::MAX as usize / 2
+        {
+            return Err(BuildError::BadParam {
+                key: "max_depth".into(),
+                value: self.p.max_depth.to_string(),
+                reason: "the octree outgrows its 32-bit node and reference indices; lower max_depth or raise max_prims".into(),
+            });
+        }
+        Ok(())
+    }
+
+    fn leaf(&mut self, idx: usize, ids: &[u32]) -> Result<(), BuildError> {
+        if ids.len() > MAX_NODE_REFS {
+            return Err(BuildError::BadParam {
+                key: "max_prims".into(),
+                value: self.p.max_prims.to_string(),
+                reason: format!(
+                    "a leaf of {} triangles exceeds the node's limit of {MAX_NODE_REFS}",
+                    ids.len()
+                ),
+            });
+        }
+        self.nodes[idx] = OctNode::leaf(self.ref_ids.len() as u32, ids.len() as u32);
+        self.ref_ids.extend_from_slice(ids);
+        Ok(())
+    }
+
+    fn node(
+        &mut self,
+        idx: usize,
+        cell: Aabb,
+        ids: Vec<u32>,
+        depth: u32,
+    ) -> Result<(), BuildError> {
+        let mid = mid_planes(&cell);
+        if ids.len() <= self.p.max_prims as usize
+            || depth >= self.p.max_depth
+            || mid.iter().all(|m| m.is_nan())
+        {
+            return self.leaf(idx, &ids);
+        }
+        let possible = possible_slots(&mid);
+        let mut lists: [Vec<u32>; 8] = Default::default();
+        let mut kept = Vec::new();
+        let inner = self.p.placement == Placement::Inner;
+        for &id in &ids {
+            let i = id as usize;
+            let slots = child_slots(&self.tris[i], &self.bounds[i], &cell, &mid, possible);
+            if inner && slots.count_ones() > 1 {
+                kept.push(id);
+                continue;
+            }
+            let mut bits = slots;
+            while bits != 0 {
+                let s = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                lists[s].push(id);
+            }
+        }
+        let nonempty = lists.iter().filter(|l| !l.is_empty()).count();
+        let useless = if inner {
+            nonempty == 0
+        } else {
+            nonempty >= 2 && lists.iter().all(|l| l.is_empty() || l.len() == ids.len())
+        } || !self.pays(&cell, &mid, &lists, kept.len(), ids.len());
+        if useless {
+            return self.leaf(idx, &ids);
+        }
+        if kept.len() > MAX_NODE_REFS {
+            return Err(BuildError::BadParam {
+                key: "placement".into(),
+                value: "inner".into(),
+                reason: format!(
+                    "an inner node keeping {} straddling triangles exceeds the node's limit of {MAX_NODE_REFS}",
+                    kept.len()
+                ),
+            });
+        }
+        let mut mask = 0u8;
+        for (s, l) in lists.iter().enumerate() {
+            if !l.is_empty() {
+                mask |= 1 << s;
+            }
+        }
+        let first = self.nodes.len();
+        self.nodes.resize(first + nonempty, OctNode::default());
+        self.nodes[idx] = OctNode::inner(
+            mid,
+            first as u32,
+            mask,
+            self.ref_ids.len() as u32,
+            kept.len() as u32,
+        );
+        self.ref_ids.extend_from_slice(&kept);
+        drop(ids);
+        self.pending += lists.iter().map(Vec::len).sum::<usize>();
+        self.check(depth)?;
+        let mut k = first;
+        for (s, l) in lists.into_iter().enumerate() {
+            if l.is_empty() {
+                continue;
+            }
+            let len = l.len();
+            self.pending -= len;
+            self.node(k, child_cell(&cell, &mid, s as u8), l, depth + 1)?;
+            k += 1;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,132 @@
+//! Octree build and traversal parameters.
+
+use crate::accel::DEFAULT_MEM_LIMIT_MIB;
+use crate::kernel::KernelKind;
+use crate::spec::{parse_choice, parse_value, ParamSet};
+use crate::structures::kdtree::params::parse_bool;
+use serde::{Deserialize, Serialize};
+
+/// The deepest octree the fixed traversal stack holds (root = depth 0).
+pub const MAX_DEPTH: u32 = 32;
+
+/// The most references one node can hold (24 bits of the node's count field).
+pub const MAX_NODE_REFS: usize = (1 << 24) - 1;
+
+/// Where a triangle that overlaps several children is stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// Only leaves hold triangles; a triangle is referenced by every leaf it overlaps.
+    Leaves,
+    /// A triangle overlapping more than one child stays at the inner node, tested on the way down.
+    Inner,
+}
+
+impl Placement {
+    /// The name used in parameters.
+    pub fn name(self) -> &'static str {
+        match self {
+            Placement::Leaves => "leaves",
+            Placement::Inner => "inner",
+        }
+    }
+}
+
+/// All octree parameters; every field is settable as `key=value` in a spec.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OctreeParams {
+    /// Make a leaf at or below this many triangles.
+    pub max_prims: u32,
+    /// Make a leaf at this depth (root = 0), at most [`MAX_DEPTH`].
+    pub max_depth: u32,
+    /// Cost of visiting a node relative to one triangle test, for the split cost rule.
+    pub ct: f32,
+    /// Where straddling triangles are stored.
+    pub placement: Placement,
+    /// Mailboxing: skip triangles already tested by this ray (32-entry table).
+    pub mailbox: bool,
+    /// Ray/triangle kernel.
+    pub kernel: KernelKind,
+    /// Memory budget of the build in MiB.
+    pub mem_limit: u64,
+}
+
+impl Default for OctreeParams {
+    fn default() -> Self {
+        OctreeParams {
+            max_prims: 4,
+            max_depth: 16,
+            ct: 1.0,
+            placement: Placement::Leaves,
+            mailbox: true,
+            kernel: KernelKind::Watertight,
+            mem_limit: DEFAULT_MEM_LIMIT_MIB,
+        }
+    }
+}
+
+impl ParamSet for OctreeParams {
+    const KEYS: &'static [(&'static str, &'static str)] = &[
+        ("max_prims", "integer 1..=16777215: leaf at or below this many triangles (default 4)"),
+        ("max_depth", "integer 0..=32: leaf at this depth (default 16)"),
+        ("ct", "number in [0, 1000]: node visit cost relative to a triangle test; split only if it pays (default 1)"),
+        ("placement", "leaves|inner: straddling triangles in every leaf or at the inner node (default leaves)"),
+        ("mailbox", "true|false (default true)"),
+        ("kernel", "mt|watertight (default watertight)"),
+        ("mem_limit", "MiB >= 1 (default 8192)"),
+    ];
+
+    fn set(&mut self, key: &str, v: &str) -> Result<(), String> {
+        match key {
+            "max_prims" => {
+                let what = "integer 1..=16777215";
+                let n: u64 = parse_value(v, what)?;
+                if n == 0 || n > MAX_NODE_REFS as u64 {
+                    return Err(format!("expected {what}"));
+                }
+                self.max_prims = n as u32;
+            }
+            "max_depth" => {
+                let what = "integer 0..=32 (the fixed traversal stack holds 32 levels)";
+                let d: u64 = parse_value(v, what)?;
+                if d > MAX_DEPTH as u64 {
+                    return Err(format!("expected {what}"));
+                }
+                self.max_depth = d as u32;
+            }
+            "ct" => {
+                let what = "a number in [0, 1000]";
+                let x: f32 = parse_value(v, what)?;
+                if !(0.0..=1000.0).contains(&x) {
+                    return Err(format!("expected {what}"));
+                }
+                self.ct = x;
+            }
+            "placement" => {
+                self.placement = parse_choice(
+                    v,
+                    &[("leaves", Placement::Leaves), ("inner", Placement::Inner)],
+                )?
+            }
+            "mailbox" => self.mailbox = parse_bool(v)?,
+            "kernel" => {
+                self.kernel = parse_choice(
+                    v,
+                    &[
+                        ("mt", KernelKind::MollerTrumbore),
+                        ("watertight", KernelKind::Watertight),
+                    ],
+                )?
+            }
+            "mem_limit" => {
+                let m: u64 = parse_value(v, "integer MiB >= 1")?;
+                if m == 0 {
+                    return Err("expected integer MiB >= 1".into());
+                }
+                self.mem_limit = m;
+            }
+            _ => unreachable!("key checked against KEYS"),
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,237 @@
+//! Octree statistics and the structural check `validate()`.
+
+use super::builder::{child_slots, possible_slots};
+use super::node::{child_cell, mid_planes, OctNode};
+use super::params::Placement;
+use super::Octree;
+use crate::accel::BuildStats;
+use crate::geom::Aabb;
+use crate::kernel::Kernel;
+use serde::{Deserialize, Serialize};
+
+/// Statistics of a built octree.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OctreeStats {
+    /// All nodes (inner + leaves).
+    pub nodes: u64,
+    /// Inner nodes.
+    pub inner: u64,
+    /// Leaves.
+    pub leaves: u64,
+    /// Absent (empty) child slots of inner nodes, plus an empty root leaf: empty space skipped.
+    pub empty_children: u64,
+    /// References held by leaves.
+    pub leaf_references: u64,
+    /// References held by inner nodes (`placement=inner`).
+    pub inner_references: u64,
+    /// Maximum leaf depth (root = 0).
+    pub max_depth: u32,
+    /// Mean leaf depth.
+    pub mean_leaf_depth: f64,
+    /// Bytes of the node array.
+    pub node_bytes: u64,
+    /// Bytes of the reference arrays (ids and the reference-order triangle copies).
+    pub reference_bytes: u64,
+    /// Bytes of the triangle copy indexed by primitive id.
+    pub triangle_bytes: u64,
+}
+
+impl OctreeStats {
+    /// The common [`BuildStats`] (empty_leaves = absent child slots; bytes = all arrays).
+    pub fn build_stats(&self) -> BuildStats {
+        BuildStats {
+            nodes: self.nodes,
+            leaves: self.leaves,
+            empty_leaves: self.empty_children,
+            references: self.leaf_references + self.inner_references,
+            bytes: self.node_bytes + self.reference_bytes + self.triangle_bytes,
+            max_depth: self.max_depth,
+            mean_leaf_depth: self.mean_leaf_depth,
+            sah_cost: None,
+        }
+    }
+}
+
+/// Bitwise equality of mid-planes (NaN equals NaN).
+fn same_mid(a: &[f32; 3], b: &[f32; 3]) -> bool {
+    (0..3).all(|i| a[i].to_bits() == b[i].to_bits() || (a[i].is_nan() && b[i].is_nan()))
+}
+
+impl<K: Kernel> Octree<K> {
+    /// Statistics of the built tree.
+    pub fn octree_stats(&self) -> OctreeStats {
+        let mut s = OctreeStats {
+            node_bytes: (self.nodes.len() * std::mem::size_of::<OctNode>()) as u64,
+            reference_bytes: (self.ref_ids.len() * super::builder::REF_BYTES) as u64,
+            triangle_bytes: std::mem::size_of_val(self.soup.as_slice()) as u64,
+            ..Default::default()
+        };
+        let mut depth_sum = 0u64;
+        let mut todo = vec![(0usize, 0u32)];
+        while let Some((i, d)) = todo.pop() {
+            let n = &self.nodes[i];
+            s.nodes += 1;
+            if n.is_leaf() {
+                s.leaves += 1;
+                s.leaf_references += n.count() as u64;
+                s.max_depth = s.max_depth.max(d);
+                depth_sum += d as u64;
+                if n.count() == 0 {
+                    s.empty_children += 1;
+                }
+            } else {
+                s.inner += 1;
+                s.inner_references += n.count() as u64;
+                let present = n.mask().count_ones();
+                s.empty_children += (possible_slots(&n.mid).count_ones() - present) as u64;
+                for k in 0..present {
+                    todo.push(((n.child + k) as usize, d + 1));
+                }
+            }
+        }
+        s.mean_leaf_depth = depth_sum as f64 / s.leaves.max(1) as f64;
+        s
+    }
+
+    /// Check the invariants; `Err` names the first violation.
+    pub fn validate_tree(&self) -> Result<(), String> {
+        if self.nodes.is_empty() {
+            return Err("no root node".into());
+        }
+        if self.ref_tris.len() != self.ref_ids.len() {
+            return Err("reference triangle copy and id array differ in length".into());
+        }
+        for (k, (&id, tri)) in self.ref_ids.iter().zip(&self.ref_tris).enumerate() {
+            if id as usize >= self.soup.len() || self.soup[id as usize] != *tri {
+                return Err(format!(
+                    "reference {k} (id {id}) does not match the triangle"
+                ));
+            }
+        }
+        let bounds: Vec<Aabb> = self.soup.iter().map(Aabb::from_points).collect();
+        let mut cursor = 0usize;
+        let mut visited = 0usize;
+        let ids: Vec<u32> = (0..self.soup.len() as u32).collect();
+        self.check_node(0, self.root, ids, 0, &bounds, &mut cursor, &mut visited)?;
+        if visited != self.nodes.len() {
+            return Err(format!(
+                "{visited} nodes reachable, {} stored",
+                self.nodes.len()
+            ));
+        }
+        if cursor != self.ref_ids.len() {
+            return Err(format!(
+                "node runs cover {cursor} references, {} stored",
+                self.ref_ids.len()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Check node `i` with cell `cell` that received `ids` from its parent.
+    #[allow(clippy::too_many_arguments)]
+    fn check_node(
+        &self,
+        i: usize,
+        cell: Aabb,
+        ids: Vec<u32>,
+        depth: u32,
+        bounds: &[Aabb],
+        cursor: &mut usize,
+        visited: &mut usize,
+    ) -> Result<(), String> {
+        let n = self.nodes.get(i).ok_or(format!("node {i} out of range"))?;
+        *visited += 1;
+        if depth > self.params.max_depth {
+            return Err(format!("node {i} at depth {depth} > max_depth"));
+        }
+        if n.off as usize != *cursor {
+            return Err(format!(
+                "node {i}: references at {}, expected {} (depth-first order)",
+                n.off, cursor
+            ));
+        }
+        let run = n.off as usize..n.off as usize + n.count() as usize;
+        let refs = self
+            .ref_ids
+            .get(run.clone())
+            .ok_or(format!("node {i}: references {run:?} out of range"))?;
+        *cursor = run.end;
+        if refs.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(format!("node {i}: references not strictly ascending"));
+        }
+        if n.is_leaf() {
+            if refs != ids.as_slice() {
+                return Err(format!(
+                    "leaf {i}: holds {} references, {} triangles reached it",
+                    refs.len(),
+                    ids.len()
+                ));
+            }
+            return Ok(());
+        }
+        let mid = mid_planes(&cell);
+        if !same_mid(&mid, &n.mid) {
+            return Err(format!(
+                "node {i}: mid-planes {:?} are not the exact halves {mid:?} of its cell",
+                n.mid
+            ));
+        }
+        let possible = possible_slots(&mid);
+        let mask = n.mask() as u8;
+        if mask & !possible != 0 {
+            return Err(format!("node {i}: child of an unsplit axis"));
+        }
+        let present = mask.count_ones() as usize;
+        if n.child as usize <= i || n.child as usize + present > self.nodes.len() {
+            return Err(format!(
+                "node {i}: children {} +{present} out of range",
+                n.child
+            ));
+        }
+        let inner = self.params.placement == Placement::Inner;
+        let mut lists: [Vec<u32>; 8] = Default::default();
+        let mut kept = Vec::new();
+        for &id in &ids {
+            let k = id as usize;
+            let slots = child_slots(&self.soup[k], &bounds[k], &cell, &mid, possible);
+            if inner && slots.count_ones() > 1 {
+                kept.push(id);
+                continue;
+            }
+            for (s, l) in lists.iter_mut().enumerate() {
+                if slots & (1 << s) != 0 {
+                    l.push(id);
+                }
+            }
+        }
+        if refs != kept.as_slice() {
+            return Err(format!(
+                "node {i}: keeps {} references, {} straddling triangles expected",
+                refs.len(),
+                kept.len()
+            ));
+        }
+        let mut k = n.child as usize;
+        for (s, l) in lists.into_iter().enumerate() {
+            let exists = mask & (1 << s) != 0;
+            if exists != !l.is_empty() {
+                return Err(format!(
+                    "node {i}: child slot {s} {} but {} triangles overlap it",
+                    if exists { "exists" } else { "is absent" },
+                    l.len()
+                ));
+            }
+            if !exists {
+                continue;
+            }
+            let cc = child_cell(&cell, &mid, s as u8);
+            if !cell.contains_box(&cc) {
+                return Err(format!("node {i}: child {s} is not inside its parent"));
+            }
+            self.check_node(k, cc, l, depth + 1, bounds, cursor, visited)?;
+            k += 1;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,288 @@
+//! Octree traversal: front-to-back children by direction signs with per-child slab intervals,
+//! early termination, closest hit and any hit, with an explicit fixed stack.
+//!
+//! # Order
+//!
+//! Child slot `s` has bit `a` set for the upper half on axis `a`. With `neg` the mask of
+//! negative direction components (`-0.0` counts as negative), visiting `i = 0..8` as slot
+//! `i ^ neg` is front to back: along every axis the ray passes from the near half (bit 0 of
+//! `i`) to the far half (bit 1), so a child can only be entered after the children whose `i` is
+//! a subset of its own. Absent children (mask bit clear) are never entered.
+//!
+//! # Exactness against brute force
+//!
+//! Cells are exact closed boxes (mid-planes are the f32 values the build used, see
+//! [`super::builder`]), and a triangle is stored in (leaves) or above (inner placement) every
+//! leaf whose closed cell it may touch ([`super::builder::overlaps`] never says no to a triangle
+//! that touches). The exact hit point of a triangle lies in some such leaf cell `C`, so it is
+//! enough that the traversal visits `C` whenever the exact ray parameter `t*` of that point lies
+//! in the searched range. Primitive tests use the ray's own interval `[t_min, best]` and the
+//! brute-force tie rule (equal `t`, lower id wins), as in the kd-tree
+//! ([`crate::structures::kdtree::traverse`], whose argument this repeats):
+//!
+//! - **Root.** The searched interval is `[t_min, t_max]` widened by `margin(t) = κ·|t| + slack`
+//!   (`slack = κ_abs·L/|d|∞`, [`crate::conservative::ray_slack`]), clipped to the root box by a slab
+//!   test that accepts a box missed by less than the margin (a degenerate interval at the entry).
+//!   Axes with `0·inf = NaN` (origin on a slab plane of a ±0 component) impose nothing.
+//! - **Children.** At a node visited over `[tn, tf]` the crossing of mid-plane `a` is
+//!   `tm = (mid − o)·(1/d)` (relative error γ(3)); the near half keeps `[.., tm + m]`, the far half
+//!   `[tm − m, ..]`, with `m = slack + κ·max(|tn|, |tf|)`, and a child's interval is the
+//!   intersection over the axes with `[tn, tf]`; it is entered when non-empty. When `|tm|` is
+//!   beyond `max(|tn|, |tf|)` the side decision is the same for the exact crossing, since κ is
+//!   far above γ(3). A ±0 component gives `tm = ±inf`, i.e. exactly the side of the origin; an
+//!   origin exactly in the mid-plane with a ±0 component gives `NaN`, which keeps both halves over
+//!   the full interval (a ray lying in a mid-plane visits both sides). An axis the node does not
+//!   split has a NaN mid-plane and so no constraint. A ray through a cell corner (the root
+//!   centre) therefore visits every child it passes within the margin.
+//! - **Early termination.** An entry popped from the stack (or a child about to be pushed) is
+//!   skipped only when `best + margin(best) < entry`: the computed `t` of a winning triangle is
+//!   within `slack` of its exact `t*`, so its leaf is never skipped.
+//!
+//! The bounds are for the watertight kernel (Möller–Trumbore's `t` error grows for grazing rays
+//! and is only covered in practice), exactly as for the kd-tree.
+//!
+//! No allocation per ray: a fixed stack of `7·MAX_DEPTH + 8` entries (each inner node pushes at
+//! most 8 children and the next pop takes one) and, with mailboxing, the kd-tree's 32-entry table.
+
+use super::params::MAX_DEPTH;
+use super::Octree;
+use crate::accel::Counters;
+use crate::conservative::{margin, ray_slack, KAPPA};
+use crate::geom::{Hit, Ray};
+use crate::kernel::Kernel;
+use crate::structures::kdtree::traverse::{Best, Mailbox};
+
+/// Entries of the fixed traversal stack.
+const STACK: usize = 7 * MAX_DEPTH as usize + 8;
+
+/// Per-ray data.
+struct Ctx<P> {
+    pre: P,
+    org: [f32; 3],
+    inv: [f32; 3],
+    neg: u32,
+    t_min: f32,
+    t_max: f32,
+    slack: f32,
+}
+
+/// A node to visit over `[tn, tf]`.
+#[derive(Clone, Copy, Default)]
+struct Entry {
+    node: u32,
+    tn: f32,
+    tf: f32,
+}
+
+impl<K: Kernel> Octree<K> {
+    #[inline(always)]
+    fn ctx(&self, ray: &Ray) -> Ctx<K::Pre> {
+        let d = ray.dir;
+        Ctx {
+            pre: K::prepare(ray),
+            org: ray.org.to_array(),
+            inv: d.recip().to_array(),
+            neg: d.x.is_sign_negative() as u32
+                | (d.y.is_sign_negative() as u32) << 1
+                | (d.z.is_sign_negative() as u32) << 2,
+            t_min: ray.t_min,
+            t_max: ray.t_max,
+            slack: ray_slack(ray, &self.root),
+        }
+    }
+
+    /// The widened interval clipped to the root box (with the margin), or None.
+    #[inline(always)]
+    fn root_interval(&self, c: &Ctx<K::Pre>) -> Option<(f32, f32)> {
+        let mut tn = c.t_min - margin(c.t_min, c.slack);
+        let mut tf = c.t_max + margin(c.t_max, c.slack);
+        if self.nodes.is_empty() || tn.is_nan() || tf.is_nan() || tn > tf {
+            return None;
+        }
+        let (lo, hi) = (self.root.min.to_array(), self.root.max.to_array());
+        for a in 0..3 {
+            let t0 = (lo[a] - c.org[a]) * c.inv[a];
+            let t1 = (hi[a] - c.org[a]) * c.inv[a];
+            if t0.is_nan() || t1.is_nan() {
+                continue;
+            }
+            tn = tn.max(t0.min(t1));
+            tf = tf.min(t0.max(t1));
+        }
+        let m = c.slack + KAPPA * tn.abs().max(tf.abs());
+        if tn <= tf {
+            Some((tn, tf))
+        } else if tn <= tf + m {
+            Some((tn, tn))
+        } else {
+            None
+        }
+    }
+
+    /// Push the children of inner node `n` visited over `[tn, tf]` whose interval is non-empty
+    /// and starts before `limit`, far ones first so that the nearest is popped next.
+    #[inline(always)]
+    fn push_children(
+        &self,
+        c: &Ctx<K::Pre>,
+        n: &super::node::OctNode,
+        tn: f32,
+        tf: f32,
+        limit: f32,
+        stack: &mut [Entry; STACK],
+        sp: &mut usize,
+    ) {
+        let m = c.slack + KAPPA * tn.abs().max(tf.abs());
+        let mut near_hi = [f32::INFINITY; 3];
+        let mut far_lo = [f32::NEG_INFINITY; 3];
+        for a in 0..3 {
+            let t = (n.mid[a] - c.org[a]) * c.inv[a];
+            if !t.is_nan() {
+                near_hi[a] = t + m;
+                far_lo[a] = t - m;
+            }
+        }
+        let mask = n.mask();
+        for i in (0..8u32).rev() {
+            let s = i ^ c.neg;
+            if mask & (1 << s) == 0 {
+                continue;
+            }
+            let mut lo = tn;
+            let mut hi = tf;
+            for a in 0..3 {
+                if i & (1 << a) != 0 {
+                    lo = lo.max(far_lo[a]);
+                } else {
+                    hi = hi.min(near_hi[a]);
+                }
+            }
+            if lo <= hi && lo <= limit {
+                stack[*sp] = Entry {
+                    node: n.child_index(s),
+                    tn: lo,
+                    tf: hi,
+                };
+                *sp += 1;
+            }
+        }
+    }
+
+    /// Test the references `off..off+count` for the closest hit.
+    #[inline(always)]
+    fn test_closest<const MB: bool, C: Counters>(
+        &self,
+        c: &Ctx<K::Pre>,
+        off: u32,
+        count: u32,
+        best: &mut Best,
+        mb: &mut Mailbox<MB>,
+        cnt: &mut C,
+    ) {
+        let r = off as usize..(off + count) as usize;
+        for (&id, tri) in self.ref_ids[r.clone()].iter().zip(&self.ref_tris[r]) {
+            if mb.seen(id) {
+                continue;
+            }
+            cnt.prim();
+            if let Some((t, u, v)) = K::intersect(&c.pre, tri, c.t_min, best.t) {
+                if t < best.t || id < best.prim {
+                    *best = Best { t, prim: id, u, v };
+                }
+            }
+        }
+    }
+
+    /// Whether any of the references `off..off+count` is hit in `[t_min, t_max]`.
+    #[inline(always)]
+    fn test_any<const MB: bool, C: Counters>(
+        &self,
+        c: &Ctx<K::Pre>,
+        off: u32,
+        count: u32,
+        mb: &mut Mailbox<MB>,
+        cnt: &mut C,
+    ) -> bool {
+        let r = off as usize..(off + count) as usize;
+        self.ref_ids[r.clone()]
+            .iter()
+            .zip(&self.ref_tris[r])
+            .any(|(&id, tri)| {
+                if mb.seen(id) {
+                    return false;
+                }
+                cnt.prim();
+                K::intersect(&c.pre, tri, c.t_min, c.t_max).is_some()
+            })
+    }
+
+    /// Closest hit.
+    pub(crate) fn closest<const MB: bool, C: Counters>(
+        &self,
+        ray: &Ray,
+        cnt: &mut C,
+    ) -> Option<Hit> {
+        let c = self.ctx(ray);
+        let (tn, tf) = self.root_interval(&c)?;
+        let mut best = Best {
+            t: ray.t_max,
+            prim: u32::MAX,
+            u: 0.0,
+            v: 0.0,
+        };
+        let mut mb = Mailbox::<MB>::new();
+        let mut stack = [Entry::default(); STACK];
+        stack[0] = Entry { node: 0, tn, tf };
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let e = stack[sp];
+            let limit = best.t + margin(best.t, c.slack);
+            if e.tn > limit {
+                continue;
+            }
+            let n = &self.nodes[e.node as usize];
+            if n.is_leaf() {
+                cnt.leaf();
+                self.test_closest(&c, n.off, n.count(), &mut best, &mut mb, cnt);
+                continue;
+            }
+            cnt.node();
+            if n.count() > 0 {
+                self.test_closest(&c, n.off, n.count(), &mut best, &mut mb, cnt);
+            }
+            let limit = best.t + margin(best.t, c.slack);
+            self.push_children(&c, n, e.tn, e.tf, limit, &mut stack, &mut sp);
+        }
+        best.hit()
+    }
+
+    /// Any hit.
+    pub(crate) fn any<const MB: bool, C: Counters>(&self, ray: &Ray, cnt: &mut C) -> bool {
+        let c = self.ctx(ray);
+        let Some((tn, tf)) = self.root_interval(&c) else {
+            return false;
+        };
+        let mut mb = Mailbox::<MB>::new();
+        let mut stack = [Entry::default(); STACK];
+        stack[0] = Entry { node: 0, tn, tf };
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let e = stack[sp];
+            let n = &self.nodes[e.node as usize];
+            if n.is_leaf() {
+                cnt.leaf();
+            } else {
+                cnt.node();
+            }
+            if n.count() > 0 && self.test_any(&c, n.off, n.count(), &mut mb, cnt) {
+                return true;
+            }
+            if !n.is_leaf() {
+                self.push_children(&c, n, e.tn, e.tf, f32::INFINITY, &mut stack, &mut sp);
+            }
+        }
+        false
+    }
+}
