@@ -7,6 +7,14 @@
 //! the cell (a flat scene box, or a cell one ulp wide) is not split: its mid is stored as NaN, the
 //! children on its upper side do not exist, and the lower ones span the whole range.
 //!
+//! # Fat cells
+//!
+//! A triangle goes to every child whose cell enlarged by `fat` ([`fat_width`]: κ·max|coord|,
+//! about 8 ulps of the largest coordinate) it may touch, and the traversal treats the root box
+//! and every mid-plane as enlarged by the same `fat`: a kernel that accepts a hit point lying a
+//! few ulps outside the triangle (Möller–Trumbore's edge tests, or a ray parallel to an axis one
+//! ulp outside the box) still finds it in a visited cell.
+//!
 //! # Stop rules
 //!
 //! A node becomes a leaf when it holds at most `max_prims` triangles, at `max_depth`, when no
@@ -44,7 +52,21 @@ pub(crate) fn overlaps(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> bool {
     tri_overlaps_box(tri, cell)
 }
 
-/// For triangle `i`, the bit set of the node's children (slots 0..8) it overlaps.
+/// `b` enlarged by `fat` on every side.
+#[inline]
+pub(crate) fn fatten(b: &Aabb, fat: f32) -> Aabb {
+    Aabb::new(b.min - Vec3::splat(fat), b.max + Vec3::splat(fat))
+}
+
+/// The fat-cell half-width of an octree with root box `root`: κ·max|coordinate| (2⁻²⁰, about 8
+/// ulps of the largest coordinate), at least the smallest normal f32.
+pub fn fat_width(root: &Aabb) -> f32 {
+    let m = root.min.abs().max(root.max.abs()).max_element();
+    (crate::conservative::KAPPA * m).max(f32::MIN_POSITIVE)
+}
+
+/// For a triangle, the bit set of the node's children (slots 0..8) whose fat cell (enlarged by
+/// `fat`) it overlaps.
 #[inline]
 pub(crate) fn child_slots(
     tri: &[Vec3; 3],
@@ -52,6 +74,7 @@ pub(crate) fn child_slots(
     cell: &Aabb,
     mid: &[f32; 3],
     mask_possible: u8,
+    fat: f32,
 ) -> u8 {
     // Candidate halves per axis from the bounds (exact, closed).
     let mut cand = mask_possible;
@@ -60,8 +83,8 @@ pub(crate) fn child_slots(
             continue;
         }
         let bit = 1u8 << a;
-        let lower = tb.min[a] <= m;
-        let upper = tb.max[a] >= m;
+        let lower = tb.min[a] <= m + fat;
+        let upper = tb.max[a] >= m - fat;
         for s in 0..8u8 {
             let up = s & bit != 0;
             if (up && !upper) || (!up && !lower) {
@@ -74,7 +97,7 @@ pub(crate) fn child_slots(
     while bits != 0 {
         let s = bits.trailing_zeros() as u8;
         bits &= bits - 1;
-        if overlaps(tri, tb, &child_cell(cell, mid, s)) {
+        if overlaps(tri, tb, &fatten(&child_cell(cell, mid, s), fat)) {
             out |= 1 << s;
         }
     }
@@ -103,6 +126,7 @@ struct Builder<'a> {
     tris: &'a [[Vec3; 3]],
     bounds: Vec<Aabb>,
     p: &'a OctreeParams,
+    fat: f32,
     nodes: Vec<OctNode>,
     ref_ids: Vec<u32>,
     /// Bytes that do not depend on the tree (triangle copy by id).
@@ -127,6 +151,7 @@ pub(crate) fn build(tris: &[[Vec3; 3]], root: Aabb, p: &OctreeParams) -> Result<
         tris,
         bounds: tris.iter().map(Aabb::from_points).collect(),
         p,
+        fat: fat_width(&root),
         nodes: vec![OctNode::default()],
         ref_ids: Vec::new(),
         fixed_bytes: tri_bytes + bounds_bytes,
@@ -234,7 +259,14 @@ impl Builder<'_> {
         let inner = self.p.placement == Placement::Inner;
         for &id in &ids {
             let i = id as usize;
-            let slots = child_slots(&self.tris[i], &self.bounds[i], &cell, &mid, possible);
+            let slots = child_slots(
+                &self.tris[i],
+                &self.bounds[i],
+                &cell,
+                &mid,
+                possible,
+                self.fat,
+            );
             if inner && slots.count_ones() > 1 {
                 kept.push(id);
                 continue;

@@ -36,6 +36,8 @@ pub struct Octree<K: Kernel> {
     pub(crate) ref_tris: Vec<[Vec3; 3]>,
     pub(crate) soup: Vec<[Vec3; 3]>,
     pub(crate) root: Aabb,
+    /// Fat-cell half-width ([`builder::fat_width`]).
+    pub(crate) fat: f32,
     _k: PhantomData<K>,
 }
 
@@ -118,6 +120,7 @@ impl<K: Kernel> Build for Octree<K> {
             ref_tris,
             soup,
             root,
+            fat: builder::fat_width(&root),
             _k: PhantomData,
         })
     }

@@ -54,7 +54,7 @@ pub struct OctreeParams {
 impl Default for OctreeParams {
     fn default() -> Self {
         OctreeParams {
-            max_prims: 4,
+            max_prims: 12,
             max_depth: 16,
             ct: 1.0,
             placement: Placement::Leaves,
@@ -67,7 +67,7 @@ impl Default for OctreeParams {
 
 impl ParamSet for OctreeParams {
     const KEYS: &'static [(&'static str, &'static str)] = &[
-        ("max_prims", "integer 1..=16777215: leaf at or below this many triangles (default 4)"),
+        ("max_prims", "integer 1..=16777215: leaf at or below this many triangles (default 12)"),
         ("max_depth", "integer 0..=32: leaf at this depth (default 16)"),
         ("ct", "number in [0, 1000]: node visit cost relative to a triangle test; split only if it pays (default 1)"),
         ("placement", "leaves|inner: straddling triangles in every leaf or at the inner node (default leaves)"),

@@ -194,7 +194,7 @@ impl<K: Kernel> Octree<K> {
         let mut kept = Vec::new();
         for &id in &ids {
             let k = id as usize;
-            let slots = child_slots(&self.soup[k], &bounds[k], &cell, &mid, possible);
+            let slots = child_slots(&self.soup[k], &bounds[k], &cell, &mid, possible, self.fat);
             if inner && slots.count_ones() > 1 {
                 kept.push(id);
                 continue;

@@ -24,14 +24,18 @@
 //!   (`slack = κ_abs·L/|d|∞`, [`crate::conservative::ray_slack`]), clipped to the root box by a slab
 //!   test that accepts a box missed by less than the margin (a degenerate interval at the entry).
 //!   Axes with `0·inf = NaN` (origin on a slab plane of a ±0 component) impose nothing.
-//! - **Children.** At a node visited over `[tn, tf]` the crossing of mid-plane `a` is
-//!   `tm = (mid − o)·(1/d)` (relative error γ(3)); the near half keeps `[.., tm + m]`, the far half
-//!   `[tm − m, ..]`, with `m = slack + κ·max(|tn|, |tf|)`, and a child's interval is the
-//!   intersection over the axes with `[tn, tf]`; it is entered when non-empty. When `|tm|` is
+//! - **Fat cells.** Kernels accept hit points a few ulps outside the triangle; the cells are
+//!   therefore fat (see [`super::builder`]): every mid-plane is the slab `mid ± fat` and the root
+//!   box is enlarged by `fat`, in the build and here, so the exact point of a computed hit lies
+//!   in a fat cell that holds the triangle. The statements below are about fat cells.
+//! - **Children.** At a node visited over `[tn, tf]` the ray leaves mid-slab `a` at
+//!   `t_exit = (exit − o)·(1/d)` and enters it at `t_enter` (relative error γ(3)); the near half
+//!   keeps `[.., t_exit + m]`, the far half `[t_enter − m, ..]`, with `m = slack + κ·max(|tn|, |tf|)`, and a child's interval is the
+//!   intersection over the axes with `[tn, tf]`; it is entered when non-empty. When a crossing is
 //!   beyond `max(|tn|, |tf|)` the side decision is the same for the exact crossing, since κ is
-//!   far above γ(3). A ±0 component gives `tm = ±inf`, i.e. exactly the side of the origin; an
-//!   origin exactly in the mid-plane with a ±0 component gives `NaN`, which keeps both halves over
-//!   the full interval (a ray lying in a mid-plane visits both sides). An axis the node does not
+//!   far above γ(3). A ±0 component gives `±inf`, i.e. exactly the side of the origin, and both
+//!   sides for an origin inside the slab (a ray lying in a mid-plane); `0·inf = NaN` (origin
+//!   exactly on a slab face) imposes nothing. An axis the node does not
 //!   split has a NaN mid-plane and so no constraint. A ray through a cell corner (the root
 //!   centre) therefore visits every child it passes within the margin.
 //! - **Early termination.** An entry popped from the stack (or a child about to be pushed) is
@@ -51,6 +55,7 @@ use crate::conservative::{margin, ray_slack, KAPPA};
 use crate::geom::{Hit, Ray};
 use crate::kernel::Kernel;
 use crate::structures::kdtree::traverse::{Best, Mailbox};
+use std::mem::MaybeUninit;
 
 /// Entries of the fixed traversal stack.
 const STACK: usize = 7 * MAX_DEPTH as usize + 8;
@@ -66,8 +71,34 @@ struct Ctx<P> {
     slack: f32,
 }
 
+/// The fixed traversal stack (not initialised: only entries below the stack pointer are read).
+struct Stack([MaybeUninit<Entry>; STACK]);
+
+impl Stack {
+    #[inline(always)]
+    fn new(first: Entry) -> Self {
+        let mut s = Stack([const { MaybeUninit::uninit() }; STACK]);
+        s.0[0].write(first);
+        s
+    }
+
+    #[inline(always)]
+    fn push(&mut self, sp: &mut usize, e: Entry) {
+        self.0[*sp].write(e);
+        *sp += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self, sp: &mut usize) -> Entry {
+        *sp -= 1;
+        // SAFETY: every slot below the stack pointer was written by `new` or `push` (the pointer
+        // only grows through `push`, which writes the slot first).
+        unsafe { self.0[*sp].assume_init() }
+    }
+}
+
 /// A node to visit over `[tn, tf]`.
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy)]
 struct Entry {
     node: u32,
     tn: f32,
@@ -99,7 +130,11 @@ impl<K: Kernel> Octree<K> {
         if self.nodes.is_empty() || tn.is_nan() || tf.is_nan() || tn > tf {
             return None;
         }
-        let (lo, hi) = (self.root.min.to_array(), self.root.max.to_array());
+        let fat = self.fat;
+        let (lo, hi) = (
+            (self.root.min - fat).to_array(),
+            (self.root.max + fat).to_array(),
+        );
         for a in 0..3 {
             let t0 = (lo[a] - c.org[a]) * c.inv[a];
             let t1 = (hi[a] - c.org[a]) * c.inv[a];
@@ -121,6 +156,7 @@ impl<K: Kernel> Octree<K> {
 
     /// Push the children of inner node `n` visited over `[tn, tf]` whose interval is non-empty
     /// and starts before `limit`, far ones first so that the nearest is popped next.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn push_children(
         &self,
@@ -129,17 +165,28 @@ impl<K: Kernel> Octree<K> {
         tn: f32,
         tf: f32,
         limit: f32,
-        stack: &mut [Entry; STACK],
+        stack: &mut Stack,
         sp: &mut usize,
     ) {
         let m = c.slack + KAPPA * tn.abs().max(tf.abs());
-        let mut near_hi = [f32::INFINITY; 3];
-        let mut far_lo = [f32::NEG_INFINITY; 3];
+        // lo[a][b] / hi[a][b]: bounds imposed by axis a on a child on side b (0 near, 1 far).
+        let mut lo = [[f32::NEG_INFINITY; 2]; 3];
+        let mut hi = [[f32::INFINITY; 2]; 3];
         for a in 0..3 {
-            let t = (n.mid[a] - c.org[a]) * c.inv[a];
-            if !t.is_nan() {
-                near_hi[a] = t + m;
-                far_lo[a] = t - m;
+            // The mid-plane is the slab [mid − fat, mid + fat]: the near half ends where the ray
+            // leaves it, the far half starts where the ray enters it.
+            let (enter, exit) = if c.neg >> a & 1 != 0 {
+                (n.mid[a] + self.fat, n.mid[a] - self.fat)
+            } else {
+                (n.mid[a] - self.fat, n.mid[a] + self.fat)
+            };
+            let t_exit = (exit - c.org[a]) * c.inv[a];
+            let t_enter = (enter - c.org[a]) * c.inv[a];
+            if !t_exit.is_nan() {
+                hi[a][0] = t_exit + m;
+            }
+            if !t_enter.is_nan() {
+                lo[a][1] = t_enter - m;
             }
         }
         let mask = n.mask();
@@ -148,22 +195,18 @@ impl<K: Kernel> Octree<K> {
             if mask & (1 << s) == 0 {
                 continue;
             }
-            let mut lo = tn;
-            let mut hi = tf;
-            for a in 0..3 {
-                if i & (1 << a) != 0 {
-                    lo = lo.max(far_lo[a]);
-                } else {
-                    hi = hi.min(near_hi[a]);
-                }
-            }
-            if lo <= hi && lo <= limit {
-                stack[*sp] = Entry {
-                    node: n.child_index(s),
-                    tn: lo,
-                    tf: hi,
-                };
-                *sp += 1;
+            let (bx, by, bz) = ((i & 1) as usize, (i >> 1 & 1) as usize, (i >> 2) as usize);
+            let l = tn.max(lo[0][bx]).max(lo[1][by]).max(lo[2][bz]);
+            let h = tf.min(hi[0][bx]).min(hi[1][by]).min(hi[2][bz]);
+            if l <= h && l <= limit {
+                stack.push(
+                    sp,
+                    Entry {
+                        node: n.child_index(s),
+                        tn: l,
+                        tf: h,
+                    },
+                );
             }
         }
     }
@@ -231,12 +274,10 @@ impl<K: Kernel> Octree<K> {
             v: 0.0,
         };
         let mut mb = Mailbox::<MB>::new();
-        let mut stack = [Entry::default(); STACK];
-        stack[0] = Entry { node: 0, tn, tf };
+        let mut stack = Stack::new(Entry { node: 0, tn, tf });
         let mut sp = 1usize;
         while sp > 0 {
-            sp -= 1;
-            let e = stack[sp];
+            let e = stack.pop(&mut sp);
             let limit = best.t + margin(best.t, c.slack);
             if e.tn > limit {
                 continue;
@@ -264,12 +305,10 @@ impl<K: Kernel> Octree<K> {
             return false;
         };
         let mut mb = Mailbox::<MB>::new();
-        let mut stack = [Entry::default(); STACK];
-        stack[0] = Entry { node: 0, tn, tf };
+        let mut stack = Stack::new(Entry { node: 0, tn, tf });
         let mut sp = 1usize;
         while sp > 0 {
-            sp -= 1;
-            let e = stack[sp];
+            let e = stack.pop(&mut sp);
             let n = &self.nodes[e.node as usize];
             if n.is_leaf() {
                 cnt.leaf();
