@@ -324,7 +324,11 @@ fn boundary_rays() -> Vec<Ray> {
                 for j in 0..4 {
                     let d = ds[(k * 7 + j * 13) % ds.len()];
                     k += 1;
-                    let t_max = if k % 5 == 0 { 0.5 } else { f32::INFINITY };
+                    let t_max = if k.is_multiple_of(5) {
+                        0.5
+                    } else {
+                        f32::INFINITY
+                    };
                     out.push(Ray::new(o, d, 0.0, t_max));
                 }
             }

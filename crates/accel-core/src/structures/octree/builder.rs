@@ -138,7 +138,7 @@ struct Builder<'a> {
 /// Build the octree over `tris` in the root cell `root`.
 pub(crate) fn build(tris: &[[Vec3; 3]], root: Aabb, p: &OctreeParams) -> Result<Built, BuildError> {
     let n = tris.len();
-    let tri_bytes = (n * std::mem::size_of::<[Vec3; 3]>()) as f64;
+    let tri_bytes = std::mem::size_of_val(tris) as f64;
     let bounds_bytes = (n * std::mem::size_of::<Aabb>()) as f64;
     // The least the build needs: triangle copy, bounds, one reference per triangle, the root.
     check_budget(

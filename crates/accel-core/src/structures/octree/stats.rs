@@ -215,7 +215,7 @@ impl<K: Kernel> Octree<K> {
         let mut k = n.child as usize;
         for (s, l) in lists.into_iter().enumerate() {
             let exists = mask & (1 << s) != 0;
-            if exists != !l.is_empty() {
+            if exists == l.is_empty() {
                 return Err(format!(
                     "node {i}: child slot {s} {} but {} triangles overlap it",
                     if exists { "exists" } else { "is absent" },
