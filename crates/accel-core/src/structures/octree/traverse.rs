@@ -189,12 +189,22 @@ impl<K: Kernel> Octree<K> {
                 lo[a][1] = t_enter - m;
             }
         }
-        let mask = n.mask();
-        for i in (0..8u32).rev() {
-            let s = i ^ c.neg;
-            if mask & (1 << s) == 0 {
-                continue;
-            }
+        // The child mask in ray order: bit i set when slot i ^ neg exists (XOR permutes the bit
+        // positions: swap bits, pairs, nibbles).
+        let mut pm = n.mask();
+        if c.neg & 1 != 0 {
+            pm = (pm & 0x55) << 1 | (pm & 0xaa) >> 1;
+        }
+        if c.neg & 2 != 0 {
+            pm = (pm & 0x33) << 2 | (pm & 0xcc) >> 2;
+        }
+        if c.neg & 4 != 0 {
+            pm = (pm & 0x0f) << 4 | (pm & 0xf0) >> 4;
+        }
+        // Far children first (highest i), so that the nearest is popped next.
+        while pm != 0 {
+            let i = 31 - pm.leading_zeros();
+            pm &= !(1 << i);
             let (bx, by, bz) = ((i & 1) as usize, (i >> 1 & 1) as usize, (i >> 2) as usize);
             let l = tn.max(lo[0][bx]).max(lo[1][by]).max(lo[2][bz]);
             let h = tf.min(hi[0][bx]).min(hi[1][by]).min(hi[2][bz]);
@@ -202,7 +212,7 @@ impl<K: Kernel> Octree<K> {
                 stack.push(
                     sp,
                     Entry {
-                        node: n.child_index(s),
+                        node: n.child_index(i ^ c.neg),
                         tn: l,
                         tf: h,
                     },
