@@ -39,7 +39,7 @@ use glam::Vec3;
 pub(crate) const REF_BYTES: usize = 4 + std::mem::size_of::<[Vec3; 3]>();
 
 /// Whether triangle `tri` with bounds `tb` may touch the closed cell `cell`: its bounds must meet
-/// the cell; bounds inside the cell mean yes; otherwise [`tri_overlaps_box`] decides. Never
+/// the cell; bounds inside the cell or a vertex in the cell mean yes; otherwise [`tri_overlaps_box`] decides. Never
 /// `false` for a triangle that touches the cell (both shortcuts are exact).
 #[inline]
 pub(crate) fn overlaps(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> bool {
@@ -47,6 +47,13 @@ pub(crate) fn overlaps(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> bool {
         return false;
     }
     if tb.min.cmpge(cell.min).all() && tb.max.cmple(cell.max).all() {
+        return true;
+    }
+    // A vertex in the closed cell: touching (exact comparisons).
+    if tri
+        .iter()
+        .any(|v| v.cmpge(cell.min).all() && v.cmple(cell.max).all())
+    {
         return true;
     }
     tri_overlaps_box(tri, cell)
