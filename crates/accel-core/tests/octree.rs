@@ -534,9 +534,8 @@ fn flat_scene_box() {
 }
 
 #[test]
-fn validate_catches_a_missing_reference() {
-    // validate() recomputes the triangle sets; a tree built with a different placement than its
-    // recorded parameters fails it.
+fn validate_through_the_registry() {
+    // (Corruptions that validate() must catch are unit tests in structures/octree/stats.rs.)
     let s = cells_scene();
     let o = build::<Watertight>(
         &s,

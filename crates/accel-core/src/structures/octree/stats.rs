@@ -235,3 +235,53 @@ impl<K: Kernel> Octree<K> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Octree, OctreeParams};
+    use crate::accel::{Accel, Build};
+    use crate::kernel::Watertight;
+    use std::sync::Arc;
+
+    fn tree() -> Octree<Watertight> {
+        let s = Arc::new(crate::procedural::generate("soup:n=300,seed=2").unwrap());
+        let p = OctreeParams {
+            max_prims: 2,
+            ..OctreeParams::default()
+        };
+        Octree::<Watertight>::build(s, &p).unwrap()
+    }
+
+    #[test]
+    fn validate_catches_corruptions() {
+        let t = tree();
+        t.validate().unwrap();
+        // A reference dropped from the first leaf that has two.
+        let mut a = tree();
+        let k = a
+            .nodes
+            .iter()
+            .position(|n| n.is_leaf() && n.count() >= 2)
+            .unwrap();
+        a.nodes[k].meta -= 1 << 8;
+        assert!(a.validate().is_err());
+        // A mid-plane moved off the exact half.
+        let mut b = tree();
+        b.nodes[0].mid[1] = f32::from_bits(b.nodes[0].mid[1].to_bits() + 1);
+        assert!(b.validate().unwrap_err().contains("exact halves"));
+        // References of a leaf out of order.
+        let mut c = tree();
+        let n = c.nodes[k];
+        c.ref_ids.swap(n.off as usize, n.off as usize + 1);
+        c.ref_tris.swap(n.off as usize, n.off as usize + 1);
+        assert!(c.validate().unwrap_err().contains("ascending"));
+        // A reference whose triangle copy differs.
+        let mut d = tree();
+        d.ref_tris[0][0].x += 1.0;
+        assert!(d.validate().unwrap_err().contains("does not match"));
+        // A child index out of range.
+        let mut e = tree();
+        e.nodes[0].child = e.nodes.len() as u32;
+        assert!(e.validate().is_err());
+    }
+}
