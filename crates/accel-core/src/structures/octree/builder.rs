@@ -35,8 +35,10 @@ use crate::conservative::tri_overlaps_box;
 use crate::geom::Aabb;
 use glam::Vec3;
 
-/// Bytes per reference: the id and the triangle copy in reference order.
-pub(crate) const REF_BYTES: usize = 4 + std::mem::size_of::<[Vec3; 3]>();
+/// Bytes per reference: the triangle id (triangles are read from the id-indexed copy: a copy in
+/// reference order, as the kd-tree keeps, was measured 1.8× slower on conference, whose 12
+/// references per triangle make such a copy 143 MB).
+pub(crate) const REF_BYTES: usize = 4;
 
 /// Whether triangle `tri` with bounds `tb` may touch the closed cell `cell`: its bounds must meet
 /// the cell; bounds inside the cell or a vertex in the cell mean yes; otherwise [`tri_overlaps_box`] decides. Never

@@ -33,7 +33,6 @@ pub struct Octree<K: Kernel> {
     pub(crate) params: OctreeParams,
     pub(crate) nodes: Vec<OctNode>,
     pub(crate) ref_ids: Vec<u32>,
-    pub(crate) ref_tris: Vec<[Vec3; 3]>,
     pub(crate) soup: Vec<[Vec3; 3]>,
     pub(crate) root: Aabb,
     /// Fat-cell half-width ([`builder::fat_width`]).
@@ -111,13 +110,11 @@ impl<K: Kernel> Build for Octree<K> {
         } else {
             builder::build(&soup, root, params)?
         };
-        let ref_tris = built.ref_ids.iter().map(|&i| soup[i as usize]).collect();
         Ok(Octree {
             scene,
             params: *params,
             nodes: built.nodes,
             ref_ids: built.ref_ids,
-            ref_tris,
             soup,
             root,
             fat: builder::fat_width(&root),

@@ -30,7 +30,7 @@ pub struct OctreeStats {
     pub mean_leaf_depth: f64,
     /// Bytes of the node array.
     pub node_bytes: u64,
-    /// Bytes of the reference arrays (ids and the reference-order triangle copies).
+    /// Bytes of the reference array (triangle ids).
     pub reference_bytes: u64,
     /// Bytes of the triangle copy indexed by primitive id.
     pub triangle_bytes: u64,
@@ -98,15 +98,22 @@ impl<K: Kernel> Octree<K> {
         if self.nodes.is_empty() {
             return Err("no root node".into());
         }
-        if self.ref_tris.len() != self.ref_ids.len() {
-            return Err("reference triangle copy and id array differ in length".into());
+        if self.soup.len() != self.scene.num_triangles() {
+            return Err(format!(
+                "{} triangles copied, scene has {}",
+                self.soup.len(),
+                self.scene.num_triangles()
+            ));
         }
-        for (k, (&id, tri)) in self.ref_ids.iter().zip(&self.ref_tris).enumerate() {
-            if id as usize >= self.soup.len() || self.soup[id as usize] != *tri {
-                return Err(format!(
-                    "reference {k} (id {id}) does not match the triangle"
-                ));
-            }
+        if let Some(k) = self
+            .ref_ids
+            .iter()
+            .position(|&id| id as usize >= self.soup.len())
+        {
+            return Err(format!(
+                "reference {k} (id {}) out of range",
+                self.ref_ids[k]
+            ));
         }
         let bounds: Vec<Aabb> = self.soup.iter().map(Aabb::from_points).collect();
         let mut cursor = 0usize;
@@ -273,12 +280,11 @@ mod tests {
         let mut c = tree();
         let n = c.nodes[k];
         c.ref_ids.swap(n.off as usize, n.off as usize + 1);
-        c.ref_tris.swap(n.off as usize, n.off as usize + 1);
         assert!(c.validate().unwrap_err().contains("ascending"));
-        // A reference whose triangle copy differs.
+        // A reference to a triangle that does not exist.
         let mut d = tree();
-        d.ref_tris[0][0].x += 1.0;
-        assert!(d.validate().unwrap_err().contains("does not match"));
+        d.ref_ids[0] = 1_000_000;
+        assert!(d.validate().unwrap_err().contains("out of range"));
         // A child index out of range.
         let mut e = tree();
         e.nodes[0].child = e.nodes.len() as u32;

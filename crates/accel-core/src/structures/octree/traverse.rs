@@ -233,7 +233,8 @@ impl<K: Kernel> Octree<K> {
         cnt: &mut C,
     ) {
         let r = off as usize..(off + count) as usize;
-        for (&id, tri) in self.ref_ids[r.clone()].iter().zip(&self.ref_tris[r]) {
+        for &id in &self.ref_ids[r] {
+            let tri = &self.soup[id as usize];
             if mb.seen(id) {
                 continue;
             }
@@ -257,16 +258,14 @@ impl<K: Kernel> Octree<K> {
         cnt: &mut C,
     ) -> bool {
         let r = off as usize..(off + count) as usize;
-        self.ref_ids[r.clone()]
-            .iter()
-            .zip(&self.ref_tris[r])
-            .any(|(&id, tri)| {
-                if mb.seen(id) {
-                    return false;
-                }
-                cnt.prim();
-                K::intersect(&c.pre, tri, c.t_min, c.t_max).is_some()
-            })
+        self.ref_ids[r].iter().any(|&id| {
+            let tri = &self.soup[id as usize];
+            if mb.seen(id) {
+                return false;
+            }
+            cnt.prim();
+            K::intersect(&c.pre, tri, c.t_min, c.t_max).is_some()
+        })
     }
 
     /// Closest hit.
