@@ -71,6 +71,26 @@ struct Ctx<P> {
     slack: f32,
 }
 
+/// `max` without NaN handling (one instruction); the operands here are never NaN.
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `min` without NaN handling (one instruction); the operands here are never NaN.
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 /// The fixed traversal stack (not initialised: only entries below the stack pointer are read).
 struct Stack([MaybeUninit<Entry>; STACK]);
 
@@ -180,13 +200,15 @@ impl<K: Kernel> Octree<K> {
             } else {
                 (n.mid[a] - self.fat, n.mid[a] + self.fat)
             };
-            let t_exit = (exit - c.org[a]) * c.inv[a];
-            let t_enter = (enter - c.org[a]) * c.inv[a];
+            // NaN (`0·inf` for an origin on a slab face, or `inf − inf` with an infinite
+            // margin) leaves the bound at ±inf: no constraint. The bounds are never NaN.
+            let t_exit = (exit - c.org[a]) * c.inv[a] + m;
+            let t_enter = (enter - c.org[a]) * c.inv[a] - m;
             if !t_exit.is_nan() {
-                hi[a][0] = t_exit + m;
+                hi[a][0] = t_exit;
             }
             if !t_enter.is_nan() {
-                lo[a][1] = t_enter - m;
+                lo[a][1] = t_enter;
             }
         }
         // The child mask in ray order: bit i set when slot i ^ neg exists (XOR permutes the bit
@@ -206,8 +228,8 @@ impl<K: Kernel> Octree<K> {
             let i = 31 - pm.leading_zeros();
             pm &= !(1 << i);
             let (bx, by, bz) = ((i & 1) as usize, (i >> 1 & 1) as usize, (i >> 2) as usize);
-            let l = tn.max(lo[0][bx]).max(lo[1][by]).max(lo[2][bz]);
-            let h = tf.min(hi[0][bx]).min(hi[1][by]).min(hi[2][bz]);
+            let l = fmax(fmax(tn, lo[0][bx]), fmax(lo[1][by], lo[2][bz]));
+            let h = fmin(fmin(tf, hi[0][bx]), fmin(hi[1][by], hi[2][bz]));
             if l <= h && l <= limit {
                 stack.push(
                     sp,
