@@ -5,3 +5,4 @@ pub mod bruteforce;
 pub mod bruteforce2d;
 pub mod kdtree;
 pub mod quadtree;
+pub mod octree;

@@ -180,16 +180,16 @@ impl<const ON: bool> Mailbox<ON> {
 
 /// The best hit so far; `prim == u32::MAX` means none, and `t` is then the ray's `t_max`.
 #[derive(Clone, Copy)]
-struct Best {
-    t: f32,
-    prim: u32,
-    u: f32,
-    v: f32,
+pub(crate) struct Best {
+    pub(crate) t: f32,
+    pub(crate) prim: u32,
+    pub(crate) u: f32,
+    pub(crate) v: f32,
 }
 
 impl Best {
     #[inline(always)]
-    fn hit(&self) -> Option<Hit> {
+    pub(crate) fn hit(&self) -> Option<Hit> {
         (self.prim != u32::MAX).then_some(Hit {
             t: self.t,
             prim: self.prim,
