@@ -55,6 +55,16 @@ pub fn ray_slack(ray: &Ray, bounds: &Aabb) -> f32 {
     }
 }
 
+/// The fat-cell half-width of a structure with root box `root`: κ·max|coordinate| (2⁻²⁰, about 8
+/// ulps of the largest coordinate), at least the smallest normal f32. Kernels accept hit points a
+/// few ulps outside a triangle (Möller–Trumbore's edge tests; a ray parallel to an axis one ulp
+/// outside the box): boxes a traversal tests against triangles' bounds are enlarged by this so
+/// such a hit is never culled in space, which margins in `t` cannot cover for a parallel ray.
+pub fn fat_width(root: &Aabb) -> f32 {
+    let m = root.min.abs().max(root.max.abs()).max_element();
+    (KAPPA * m).max(f32::MIN_POSITIVE)
+}
+
 /// The margin `KAPPA·|t| + slack` around distance `t`.
 #[inline(always)]
 pub fn margin(t: f32, slack: f32) -> f32 {

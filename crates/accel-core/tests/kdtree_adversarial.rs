@@ -560,3 +560,61 @@ fn slab_test_origin_on_upper_face_with_negative_zero() {
         );
     }
 }
+
+/// Rays parallel to a face of the root box and one ulp outside it, grazing the walls: the
+/// Möller–Trumbore kernel accepts hit points an ulp outside a triangle, so brute force reports a
+/// hit that a root clip against the exact box would cull (found by the octree's boundary tests:
+/// `org=(0x00000001,0x40000001,0x3fffffff) dir=(1,0,1)` hit the ceiling at t = 1.19e-7).
+#[test]
+fn parallel_ray_one_ulp_outside_the_root_box() {
+    let scene = box_room();
+    let b = scene.bounds();
+    let up = |x: f32| f32::from_bits(x.to_bits() + 1);
+    let down = |x: f32| {
+        if x == 0.0 {
+            -f32::from_bits(1)
+        } else {
+            f32::from_bits(x.to_bits() - 1)
+        }
+    };
+    let mut rays = vec![Ray::new(
+        Vec3::new(
+            f32::from_bits(1),
+            f32::from_bits(0x4000_0001),
+            f32::from_bits(0x3fff_ffff),
+        ),
+        Vec3::new(1.0, 0.0, 1.0),
+        0.0,
+        f32::INFINITY,
+    )];
+    let mut r = rng(31);
+    for i in 0..1200 {
+        let a = i % 3;
+        let mut o = Vec3::new(
+            r.gen_range(0.0..2.0),
+            r.gen_range(0.0..2.0),
+            r.gen_range(0.0..2.0),
+        );
+        o[a] = if r.gen() {
+            up(b.max[a])
+        } else {
+            down(b.min[a])
+        };
+        // Start next to another wall, so the graze is hit at once.
+        let w = (a + 1 + (i / 3) % 2) % 3;
+        o[w] = if r.gen() {
+            down(b.max[w])
+        } else {
+            up(b.min[w])
+        };
+        let mut d = random_dir(&mut r);
+        d[a] = signed_zero(r.gen());
+        rays.push(Ray::new(o, d, 0.0, f32::INFINITY));
+    }
+    check_all_trees(
+        &scene,
+        &[(0, rep(0, 1.0)), (1, rep(1, 1.0)), (2, rep(2, 1.0))],
+        &rays,
+        "parallel one ulp outside",
+    );
+}

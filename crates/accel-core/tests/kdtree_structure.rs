@@ -456,12 +456,17 @@ fn stackless_dfs_array_has_skip_pointers_and_boxes() {
                         b.contains_box(&tb),
                         "leaf {i}: box {b:?} misses triangle {p} ({tb:?})"
                     );
+                    // Never beyond the cell padded by the plane fuzz and the fat width.
+                    let fat = Vec3::splat(accel_core::conservative::fat_width(&scene.bounds()));
                     let pad =
                         |v: Vec3| Vec3::new(plane_fuzz(v.x), plane_fuzz(v.y), plane_fuzz(v.z));
-                    let padded = Aabb::new(cell.min - pad(cell.min), cell.max + pad(cell.max));
+                    let padded = Aabb::new(
+                        cell.min - pad(cell.min) - fat,
+                        cell.max + pad(cell.max) + fat,
+                    );
                     assert!(
                         padded.contains_box(&b),
-                        "leaf {i}: box beyond the (fuzz-padded) cell"
+                        "leaf {i}: box beyond the (fuzz- and fat-padded) cell"
                     );
                 }
             }

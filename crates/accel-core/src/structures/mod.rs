@@ -4,5 +4,5 @@
 pub mod bruteforce;
 pub mod bruteforce2d;
 pub mod kdtree;
-pub mod quadtree;
 pub mod octree;
+pub mod quadtree;

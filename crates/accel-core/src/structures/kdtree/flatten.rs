@@ -138,6 +138,7 @@ fn rec<L: KdLayout>(
 pub fn dfs_array<L: KdLayout>(
     layout: &L,
     root: Aabb,
+    fat: f32,
     prims: impl Fn(u32, u32) -> Vec<u32>,
     tris: &[[Vec3; 3]],
 ) -> Vec<DfsNode> {
@@ -151,6 +152,7 @@ pub fn dfs_array<L: KdLayout>(
         l: &'a L,
         prims: F,
         tris: &'a [[Vec3; 3]],
+        fat: f32,
     }
     // Returns the subtree's box; skip pointers: the left child skips to the right child, the
     // right child to its parent's skip.
@@ -180,14 +182,23 @@ pub fn dfs_array<L: KdLayout>(
             // The cell is padded by the plane fuzz: a builder's plane may lie that far beyond
             // the stored one, and the leaf then holds geometry up to the builder's plane.
             super::node::NodeView::Leaf { count, index } => {
+                // Both boxes are enlarged by the fat width, since a kernel may accept a hit
+                // point a few ulps outside its triangle (and so outside the triangle's box).
+                let fat = Vec3::splat(c.fat);
                 let pad = |v: Vec3| Vec3::new(plane_fuzz(v.x), plane_fuzz(v.y), plane_fuzz(v.z));
-                let padded = Aabb::new(cell.min - pad(cell.min), cell.max + pad(cell.max));
+                let padded = Aabb::new(
+                    cell.min - pad(cell.min) - fat,
+                    cell.max + pad(cell.max) + fat,
+                );
                 (c.prims)(count, index)
                     .iter()
                     .map(|&p| {
                         let t = &c.tris[p as usize];
-                        Aabb::new(t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]))
-                            .intersection(padded)
+                        Aabb::new(
+                            t[0].min(t[1]).min(t[2]) - fat,
+                            t[0].max(t[1]).max(t[2]) + fat,
+                        )
+                        .intersection(padded)
                     })
                     .filter(|b| !b.is_empty())
                     .fold(Aabb::EMPTY, Aabb::union)
@@ -206,6 +217,7 @@ pub fn dfs_array<L: KdLayout>(
             l: layout,
             prims,
             tris,
+            fat,
         };
         go(&c, &mut out, 0, root, layout.len() as u32);
     }

@@ -68,6 +68,9 @@ pub struct KdTree<K: Kernel, L: KdLayout> {
     pub(crate) soup: Vec<[Vec3; 3]>,
     pub(crate) dfs: Vec<DfsNode>,
     pub(crate) root: Aabb,
+    /// Fat width of the root box ([`crate::conservative::fat_width`]): the root clip and the
+    /// stackless traversal's boxes are enlarged by it.
+    pub(crate) fat: f32,
     pub(crate) depth: u32,
     pub(crate) inexact_splits: usize,
     _k: PhantomData<K>,
@@ -154,6 +157,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             soup,
             dfs: Vec::new(),
             root,
+            fat: crate::conservative::fat_width(&root),
             depth: f.depth,
             inexact_splits: f.inexact,
             _k: PhantomData,
@@ -184,6 +188,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         flatten::dfs_array(
             &self.layout,
             self.root,
+            self.fat,
             |c, i| self.leaf_prims(c, i).as_slice().to_vec(),
             &self.soup,
         )

@@ -28,6 +28,11 @@
 //!   an ulp), and the traversed interval is `[t_min, t_max]` widened by it (a hit at `t_max` whose
 //!   exact point lies just past it is still found). The bound is for the watertight kernel;
 //!   Möller–Trumbore's error grows for grazing rays and is only covered in practice.
+//! - **Fat root.** Kernels accept hit points a few ulps outside a triangle (Möller–Trumbore's
+//!   edge tests), so a ray parallel to a face of the root box and an ulp outside it can hit a
+//!   wall lying in that face; no margin in `t` covers an error in space for a parallel ray. The
+//!   root clip and the stackless traversal's boxes are therefore enlarged by
+//!   [`crate::conservative::fat_width`] (κ·max|coordinate|).
 //! - **Early ray termination** (the notes' "if t_hit < t_split return"): a pending far subtree is
 //!   skipped only if `best + margin(best) < t_entry` of that subtree, so a hit found in the near
 //!   leaf at `t_split + δ` never stops the traversal before the far leaf, where a closer hit or
@@ -236,7 +241,16 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         if self.layout.is_empty() || lo.is_nan() || hi.is_nan() || lo > hi {
             return None;
         }
-        ctx.clip_box(&self.root.min.to_array(), &self.root.max.to_array(), lo, hi)
+        // The root box enlarged by the fat width: a kernel may accept a hit point a few ulps
+        // outside its triangle, hence outside the root box (a ray parallel to a face one ulp
+        // outside it), which no margin in t covers.
+        let fat = Vec3::splat(self.fat);
+        ctx.clip_box(
+            &(self.root.min - fat).to_array(),
+            &(self.root.max + fat).to_array(),
+            lo,
+            hi,
+        )
     }
 
     /// Test one primitive for the closest hit.

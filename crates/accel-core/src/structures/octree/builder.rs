@@ -67,12 +67,7 @@ pub(crate) fn fatten(b: &Aabb, fat: f32) -> Aabb {
     Aabb::new(b.min - Vec3::splat(fat), b.max + Vec3::splat(fat))
 }
 
-/// The fat-cell half-width of an octree with root box `root`: κ·max|coordinate| (2⁻²⁰, about 8
-/// ulps of the largest coordinate), at least the smallest normal f32.
-pub fn fat_width(root: &Aabb) -> f32 {
-    let m = root.min.abs().max(root.max.abs()).max_element();
-    (crate::conservative::KAPPA * m).max(f32::MIN_POSITIVE)
-}
+pub use crate::conservative::fat_width;
 
 /// For a triangle, the bit set of the node's children (slots 0..8) whose fat cell (enlarged by
 /// `fat`) it overlaps.
