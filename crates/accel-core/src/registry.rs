@@ -57,6 +57,30 @@ fn build_kdtree(
     }
 }
 
+fn build_grid(
+    scene: Arc<Scene>,
+    pairs: &[(String, String)],
+) -> Result<Box<dyn DynAccel>, SpecError> {
+    use crate::structures::grid::{Grid, GridParams};
+    let p = GridParams::from_pairs("grid", GridParams::default(), pairs)?;
+    match p.kernel {
+        KernelKind::MollerTrumbore => wrap("grid", Grid::<MollerTrumbore>::build(scene, &p)),
+        KernelKind::Watertight => wrap("grid", Grid::<Watertight>::build(scene, &p)),
+    }
+}
+
+fn build_rgrid(
+    scene: Arc<Scene>,
+    pairs: &[(String, String)],
+) -> Result<Box<dyn DynAccel>, SpecError> {
+    use crate::structures::rgrid::{RGrid, RGridParams};
+    let p = RGridParams::from_pairs("rgrid", RGridParams::default(), pairs)?;
+    match p.kernel {
+        KernelKind::MollerTrumbore => wrap("rgrid", RGrid::<MollerTrumbore>::build(scene, &p)),
+        KernelKind::Watertight => wrap("rgrid", RGrid::<Watertight>::build(scene, &p)),
+    }
+}
+
 /// All structures, in presentation order.
 pub(crate) static STRUCTURES: &[StructureInfo] = &[
     StructureInfo {
@@ -70,5 +94,17 @@ pub(crate) static STRUCTURES: &[StructureInfo] = &[
         about: "kd-tree of the notes: naive/SAH builds, 8-byte or wide nodes, recursive/iterative/stackless traversal",
         keys: crate::structures::kdtree::KdParams::KEYS,
         build: build_kdtree,
+    },
+    StructureInfo {
+        name: "grid",
+        about: "uniform grid, conservative 3D-DDA (Amanatides & Woo), fat cells, exact triangle/cell overlap",
+        keys: crate::structures::grid::GridParams::KEYS,
+        build: build_grid,
+    },
+    StructureInfo {
+        name: "rgrid",
+        about: "recursive grid: crowded cells hold sub-grids, the grid's DDA at every level",
+        keys: crate::structures::rgrid::RGridParams::KEYS,
+        build: build_rgrid,
     },
 ];

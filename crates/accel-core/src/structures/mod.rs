@@ -2,4 +2,6 @@
 //! ray sets, specs, the registry, conservative margins) stay at the crate root.
 
 pub mod bruteforce;
+pub mod grid;
 pub mod kdtree;
+pub mod rgrid;
