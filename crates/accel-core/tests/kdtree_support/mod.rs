@@ -444,3 +444,216 @@ pub fn planes_of(tree: &BuildNode, root: Aabb) -> Vec<(usize, f32, Aabb)> {
     go(tree, root, &mut out);
     out
 }
+
+// ---- Generic helpers for the grid-like structures (grid, rgrid): spec-built structures,
+// ---- a lattice scene whose cell planes are integers, and rays along its planes.
+
+/// Build a structure from a spec string (panics with the spec on error).
+pub fn build_named(spec: &str, scene: &Arc<Scene>) -> Box<dyn accel_core::DynAccel> {
+    let s: accel_core::AccelSpec = spec.parse().unwrap_or_else(|e| panic!("{spec}: {e}"));
+    accel_core::spec::build_spec(&s, scene.clone()).unwrap_or_else(|e| panic!("{spec}: {e}"))
+}
+
+/// Compare a structure's closest and any hits with brute-force `truth` (same kernel), bit for
+/// bit; panics with the first mismatch (ray as hex floats).
+pub fn check_dyn(a: &dyn accel_core::DynAccel, rays: &[Ray], truth: &[Option<Hit>], label: &str) {
+    let mut got = vec![None; rays.len()];
+    a.intersect_batch(rays, &mut got);
+    let mut any = vec![false; rays.len()];
+    a.occluded_batch(rays, &mut any);
+    for (i, ray) in rays.iter().enumerate() {
+        assert!(
+            hits_equal(&got[i], &truth[i]),
+            "{label}: ray {i} {} got {:?}, brute force {:?}",
+            ray.to_hex(),
+            got[i],
+            truth[i]
+        );
+        assert_eq!(
+            any[i],
+            truth[i].is_some(),
+            "{label}: ray {i} {} occluded={}, brute force {:?}",
+            ray.to_hex(),
+            any[i],
+            truth[i]
+        );
+    }
+}
+
+/// Build `spec` with each kernel (`,kernel=...` appended), validate it and compare with brute
+/// force on `rays`.
+pub fn check_specs(scene: &Arc<Scene>, specs: &[&str], rays: &[Ray], label: &str) {
+    for (kernel, truth) in [
+        ("watertight", brute::<accel_core::Watertight>(scene, rays)),
+        ("mt", brute::<accel_core::MollerTrumbore>(scene, rays)),
+    ] {
+        for spec in specs {
+            let sep = if spec.contains(':') { ',' } else { ':' };
+            let full = format!("{spec}{sep}kernel={kernel}");
+            let a = build_named(&full, scene);
+            a.validate()
+                .unwrap_or_else(|e| panic!("{label} {full}: validate: {e}"));
+            check_dyn(a.as_ref(), rays, &truth, &format!("{label} {full}"));
+        }
+    }
+}
+
+/// The cube [0,4]³ (so `res=4x4x4` puts cell planes on the integers): quads lying exactly in
+/// cell faces, triangles touching cell corners, a triangle one ulp past a plane and one just
+/// before it, a triangle straddling a plane in front of another just past it, duplicates (ties).
+pub fn grid_lattice() -> Arc<Scene> {
+    let mut m = Mesh::default();
+    // Corners fixing the bounds.
+    m.tri(
+        Vec3::ZERO,
+        Vec3::new(0.2, 0.0, 0.0),
+        Vec3::new(0.0, 0.2, 0.0),
+    );
+    m.tri(
+        Vec3::splat(4.0),
+        Vec3::new(3.8, 4.0, 4.0),
+        Vec3::new(4.0, 3.8, 4.0),
+    );
+    // Quads in cell faces (x = 1, y = 2, z = 3), one spanning several cells.
+    m.aa_quad(0, 1.0, 1.0, 2.0, 1.0, 2.0);
+    m.aa_quad(1, 2.0, 0.0, 4.0, 0.0, 4.0);
+    m.aa_quad(2, 3.0, 1.0, 3.0, 0.5, 1.0);
+    // Triangles with a vertex on a lattice point (their planes hold none of the test rays: for
+    // a ray lying in a triangle's plane the kernels' t is 0/0, unrelated to where the ray is).
+    for p in [
+        Vec3::new(1.0, 1.0, 1.0),
+        Vec3::new(2.0, 3.0, 1.0),
+        Vec3::new(3.0, 1.0, 3.0),
+    ] {
+        m.tri(
+            p,
+            p + Vec3::new(0.4, 0.1, 0.05),
+            p + Vec3::new(0.05, 0.3, 0.4),
+        );
+        m.tri(
+            p,
+            p - Vec3::new(0.4, 0.1, 0.05),
+            p - Vec3::new(0.05, 0.3, 0.4),
+        );
+    }
+    // One ulp past the plane x = 3 and one ulp before it, at y, z in (2.5, 3.5).
+    let past = f32::from_bits(3.0f32.to_bits() + 1);
+    let before = f32::from_bits(3.0f32.to_bits() - 1);
+    m.aa_quad(0, past, 2.5, 3.5, 2.5, 3.5);
+    m.aa_quad(0, before, 0.5, 1.5, 2.5, 3.5);
+    // A slanted triangle straddling x = 2 (hit past the plane for rays along +x at y ≈ 0.5),
+    // with a small quad just past the plane in front of that hit, duplicated (equal-t tie).
+    m.tri(
+        Vec3::new(1.9, 0.0, 0.0),
+        Vec3::new(2.3, 1.0, 0.0),
+        Vec3::new(1.9, 0.0, 1.0),
+    );
+    m.aa_quad(0, 2.05, 0.3, 0.7, 0.2, 0.8);
+    m.aa_quad(0, 2.05, 0.3, 0.7, 0.2, 0.8);
+    m.scene("grid_lattice")
+}
+
+/// Rays for [`grid_lattice`]: through lattice vertices, lying in cell faces and edges,
+/// axis-parallel with every sign of zero, with origins on the box faces and outside the box,
+/// aimed just past a cell exit, bounded and unbounded.
+pub fn lattice_rays() -> Vec<Ray> {
+    let inf = f32::INFINITY;
+    let mut v = Vec::new();
+    let zeros = [0.0f32, -0.0];
+    // Axis-parallel along lattice lines and through cell centres, every sign of zero.
+    for a in 0..3 {
+        for &z1 in &zeros {
+            for &z2 in &zeros {
+                for sgn in [1.0f32, -1.0] {
+                    for (u, w) in [
+                        (1.0, 1.0),
+                        (2.0, 3.0),
+                        (0.5, 0.5),
+                        (2.0, 2.5),
+                        (0.0, 0.0),
+                        (4.0, 4.0),
+                        (0.5, 0.45),
+                    ] {
+                        let mut d = Vec3::ZERO;
+                        d[a] = sgn;
+                        d[(a + 1) % 3] = z1;
+                        d[(a + 2) % 3] = z2;
+                        let mut o = Vec3::ZERO;
+                        o[a] = if sgn > 0.0 { -1.0 } else { 5.0 };
+                        o[(a + 1) % 3] = u;
+                        o[(a + 2) % 3] = w;
+                        v.push(Ray::new(o, d, 0.0, inf));
+                        // Origin on the box face, and a bounded segment ending on a plane.
+                        o[a] = if sgn > 0.0 { 0.0 } else { 4.0 };
+                        v.push(Ray::new(o, d, 0.0, inf));
+                        v.push(Ray::new(o, d, 0.0, 3.0));
+                    }
+                }
+            }
+        }
+    }
+    // Diagonals through lattice vertices, from the box corner and from outside.
+    for d in [
+        Vec3::new(1.0, 1.0, 1.0),
+        Vec3::new(1.0, 2.0, 3.0),
+        Vec3::new(3.0, 2.0, 1.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(0.0, 1.0, 1.0),
+        Vec3::new(2.0, 1.0, 0.0),
+    ] {
+        v.push(Ray::new(Vec3::ZERO, d, 0.0, inf));
+        v.push(Ray::new(Vec3::ZERO - d, d, 0.0, inf));
+        v.push(Ray::new(Vec3::splat(4.0), -d, 0.0, inf));
+        v.push(Ray::new(Vec3::new(1.0, 1.0, 1.0) - d * 3.0, d, 0.0, inf));
+        v.push(Ray::new(Vec3::new(2.0, 3.0, 1.0) - d * 0.5, d, 0.0, inf));
+    }
+    // Lying in cell faces, not axis-parallel.
+    for (o, d) in [
+        (Vec3::new(-1.0, 1.5, 2.0), Vec3::new(1.0, 0.3, 0.0)),
+        (Vec3::new(-1.0, 2.0, 0.5), Vec3::new(1.0, 0.0, 0.7)),
+        (Vec3::new(1.0, -1.0, 0.5), Vec3::new(0.0, 1.0, 0.4)),
+        (Vec3::new(1.5, 2.0, -1.0), Vec3::new(0.25, 0.0, 1.0)),
+        (Vec3::new(2.5, 2.5, 3.0), Vec3::new(-1.0, -1.0, 0.0)),
+        (Vec3::new(0.0, 0.0, 3.0), Vec3::new(1.0, 1.0, 0.0)),
+    ] {
+        v.push(Ray::new(o, d, 0.0, inf));
+        v.push(Ray::new(o + d * 6.0, -d, 0.0, inf));
+    }
+    // Just past a cell exit: along +x onto the triangle one ulp past x = 3 and the slanted one.
+    for y in [2.5f32, 3.0, 3.25] {
+        v.push(Ray::new(Vec3::new(-0.5, y, 3.0), Vec3::X, 0.0, inf));
+        v.push(Ray::new(
+            Vec3::new(2.5, y, 2.9),
+            Vec3::new(1.0, 0.01, 0.0),
+            0.0,
+            inf,
+        ));
+        v.push(Ray::new(Vec3::new(5.0, y - 2.0, 3.0), -Vec3::X, 0.0, inf));
+    }
+    for (y, z) in [(0.5f32, 0.5f32), (0.6, 0.3), (0.45, 0.55)] {
+        v.push(Ray::new(Vec3::new(-2.0, y, z), Vec3::X, 0.0, inf));
+        v.push(Ray::new(
+            Vec3::new(0.5, y, z),
+            Vec3::new(1.0, 0.001, -0.001),
+            0.0,
+            inf,
+        ));
+        v.push(Ray::new(Vec3::new(5.0, y, z), -Vec3::X, 0.0, inf));
+    }
+    // Origins outside, off-axis.
+    let mut r = rng(99);
+    for _ in 0..200 {
+        let o = Vec3::new(
+            r.gen_range(-6.0..10.0),
+            r.gen_range(-6.0..10.0),
+            r.gen_range(-6.0..10.0),
+        );
+        let target = Vec3::new(
+            r.gen_range(0..=8) as f32 * 0.5,
+            r.gen_range(0..=8) as f32 * 0.5,
+            r.gen_range(0..=8) as f32 * 0.5,
+        );
+        v.push(Ray::new(o, target - o, 0.0, inf));
+    }
+    v
+}

@@ -191,6 +191,7 @@ pub fn fill(
 
 /// Append the planes of a level over the box `[lo, hi]` with `res` cells to `planes` and describe
 /// it (cells numbered from `first_cell`).
+#[allow(clippy::too_many_arguments)]
 pub fn push_level(
     planes: &mut Vec<f32>,
     lo: Vec3,

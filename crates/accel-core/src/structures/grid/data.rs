@@ -181,8 +181,10 @@ impl GridData {
             }
             first += l.cell_count();
             let p = self.level_planes(l);
-            for a in 0..3 {
-                if p[a].windows(2).any(|w| !(w[0] <= w[1])) {
+            for (a, pa) in p.iter().enumerate() {
+                if pa.windows(2).any(|w| {
+                    w[0].partial_cmp(&w[1]) == Some(std::cmp::Ordering::Greater) || w[0].is_nan()
+                }) {
                     return Err(format!("level {li}: planes of axis {a} not ordered"));
                 }
             }
@@ -193,10 +195,16 @@ impl GridData {
                 continue;
             }
             let parent = l.parent;
-            let Some(pl) = self.levels.iter().find(|q| {
-                q.first_cell <= parent && (parent as u64) < q.first_cell as u64 + q.cell_count()
-            }) else {
-                return Err(format!("level {li}: parent cell {parent} in no level"));
+            // Levels are ordered by first cell (checked above for the levels before this one).
+            let at = self.levels[..li].partition_point(|q| q.first_cell <= parent);
+            let Some(pl) = at
+                .checked_sub(1)
+                .map(|i| &self.levels[i])
+                .filter(|q| (parent as u64) < q.first_cell as u64 + q.cell_count())
+            else {
+                return Err(format!(
+                    "level {li}: parent cell {parent} in no earlier level"
+                ));
             };
             if self.sub_of(parent) != Some(li as u32) {
                 return Err(format!(

@@ -1,0 +1,189 @@
+//! The recursive grid against brute force with the same kernel, bit for bit: every option
+//! (max_prims / max_depth / density variants, exact overlap, mailbox, copy, both kernels) on the
+//! procedural scenes, shared meshes and the lattice boundary scene; bad parameters, statistics
+//! and the registry round trip.
+
+mod kdtree_support;
+
+use accel_core::procedural::generate;
+use accel_core::rays::{generate as gen_rays, RayKind};
+use accel_core::structures::rgrid::{RGrid, RGridParams};
+use accel_core::{Accel, AccelSpec, Build, Scene, Watertight};
+use kdtree_support::*;
+use std::sync::Arc;
+
+const SPECS: &[&str] = &[
+    "rgrid",
+    "rgrid:max_prims=1,max_depth=4",
+    "rgrid:max_prims=2,max_depth=2,density=0.5",
+    "rgrid:density=4,max_prims=4",
+    "rgrid:max_depth=1",
+    "rgrid:exact_overlap=false,max_prims=3",
+    "rgrid:mailbox=true,max_prims=2",
+    "rgrid:copy=false,density=0.2,max_prims=1,max_depth=6",
+];
+
+fn procedural(spec: &str) -> Arc<Scene> {
+    Arc::new(generate(spec).unwrap_or_else(|e| panic!("{spec}: {e}")))
+}
+
+#[test]
+fn every_option_on_procedural_scenes() {
+    for spec in [
+        "soup:n=1500,seed=3",
+        "sphere:tris=2000",
+        "stadium:ratio=100,tris=1500",
+        "rooms:nx=2,ny=2,levels=1",
+    ] {
+        let s = procedural(spec);
+        check_specs(&s, SPECS, &rays(&s, 300, 13), spec);
+    }
+    for s in [box_room(), quad_grid(), soup(400, 6)] {
+        check_specs(&s, SPECS, &rays(&s, 300, 14), s.name());
+    }
+}
+
+#[test]
+fn meshes_stadium_teapot_and_interior() {
+    for (name, n) in [("stadium_teapot.obj", 200), ("staircase2.obj", 120)] {
+        let Some(s) = mesh(name) else { continue };
+        let tracer = build_named("rgrid", &s);
+        let mut r = rays(&s, n, 22);
+        for kind in [RayKind::Primary, RayKind::Diffuse, RayKind::Shadow] {
+            r.extend(gen_rays(kind, &s, n / 2, 4, tracer.as_ref()).unwrap().rays);
+        }
+        check_specs(
+            &s,
+            &[
+                "rgrid",
+                "rgrid:max_prims=2,max_depth=4,mailbox=true,exact_overlap=false",
+            ],
+            &r,
+            name,
+        );
+    }
+}
+
+#[test]
+fn lattice_boundaries() {
+    let s = grid_lattice();
+    check_specs(
+        &s,
+        &[
+            "rgrid:max_prims=1,max_depth=3",
+            "rgrid:density=0.1,max_prims=1,max_depth=5",
+            "rgrid:density=30,max_prims=1,max_depth=2",
+        ],
+        &lattice_rays(),
+        "lattice",
+    );
+}
+
+#[test]
+fn stats_levels_and_sub_grids() {
+    let s = procedural("stadium:ratio=100,tris=3000");
+    let flat = RGrid::<Watertight>::build(
+        s.clone(),
+        &RGridParams {
+            max_depth: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let st = flat.stats();
+    assert_eq!(st.max_depth, 1);
+    assert_eq!(st.leaves, st.nodes, "one level: every cell is a leaf");
+    let deep = RGrid::<Watertight>::build(
+        s.clone(),
+        &RGridParams {
+            max_prims: 2,
+            max_depth: 3,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let sd = deep.stats();
+    assert!(sd.max_depth >= 2 && sd.max_depth <= 3, "{}", sd.max_depth);
+    let levels = &deep.data().levels;
+    assert!(levels.len() > 1);
+    let cells: u64 = levels.iter().map(|l| l.cell_count()).sum();
+    assert_eq!(sd.nodes, cells, "nodes count the cells of every level");
+    assert_eq!(
+        sd.nodes - sd.leaves,
+        levels.len() as u64 - 1,
+        "one inner cell per sub-grid"
+    );
+    assert!(sd.mean_leaf_depth > 1.0);
+    deep.validate().unwrap();
+    // The teapot's crowded cells get sub-grids: the fullest leaf holds fewer references.
+    let fullest = |g: &RGrid<Watertight>| {
+        let d = g.data();
+        (0..d.offsets.len() - 1)
+            .filter(|&c| d.sub_of(c as u32).is_none())
+            .map(|c| d.offsets[c + 1] - d.offsets[c])
+            .max()
+            .unwrap()
+    };
+    assert!(
+        fullest(&deep) < fullest(&flat),
+        "{} vs {}",
+        fullest(&deep),
+        fullest(&flat)
+    );
+}
+
+fn build_err(spec: &str, scene: &Arc<Scene>) -> String {
+    let s: AccelSpec = spec.parse().unwrap();
+    match accel_core::spec::build_spec(&s, scene.clone()) {
+        Ok(_) => panic!("{spec} should be refused"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_parameters_are_clear_errors() {
+    let s = soup(60, 1);
+    for (spec, want) in [
+        ("rgrid:density=0", "density"),
+        ("rgrid:density=-2", "density"),
+        ("rgrid:density=nan", "density"),
+        ("rgrid:max_prims=0", "max_prims"),
+        ("rgrid:max_prims=-1", "max_prims"),
+        ("rgrid:max_depth=0", "1..=16"),
+        ("rgrid:max_depth=17", "1..=16"),
+        ("rgrid:max_depth=4294967296", "max_depth"),
+        ("rgrid:mailbox=perhaps", "true|false"),
+        ("rgrid:kernel=simd", "mt|watertight"),
+        ("rgrid:res=4x4x4", "valid parameters"),
+        ("rgrid:density=10000,mem_limit=1", "MiB"),
+    ] {
+        let e = build_err(spec, &s);
+        assert!(
+            e.contains(want),
+            "{spec}: error {e:?} should mention {want:?}"
+        );
+    }
+}
+
+#[test]
+fn registry_round_trip() {
+    let s = soup(300, 2);
+    for spec in [
+        "rgrid:density=2",
+        "rgrid:max_prims=2,max_depth=4",
+        "rgrid:kernel=mt,mailbox=true",
+    ] {
+        let a = build_named(spec, &s);
+        assert_eq!(a.name(), "rgrid");
+        let back: RGridParams = serde_json::from_value(a.params()).unwrap();
+        let parsed: AccelSpec = spec.parse().unwrap();
+        let want = <RGridParams as accel_core::ParamSet>::from_pairs(
+            "rgrid",
+            RGridParams::default(),
+            &parsed.params,
+        )
+        .unwrap();
+        assert_eq!(back, want, "{spec}");
+        a.validate().unwrap();
+    }
+}
