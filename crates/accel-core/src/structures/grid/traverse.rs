@@ -3,7 +3,7 @@
 
 use super::data::{GridData, Level};
 use crate::accel::Counters;
-use crate::conservative::{margin, ray_slack};
+use crate::conservative::{margin, ray_slack, KAPPA};
 use crate::geom::{Aabb, Hit, Ray};
 use crate::kernel::Kernel;
 use glam::Vec3;
@@ -15,6 +15,7 @@ const MAILBOX: usize = 32;
 pub(crate) struct GridRay<P> {
     pre: P,
     org: [f32; 3],
+    dir: [f32; 3],
     inv: [f32; 3],
     neg: [bool; 3],
     t_min: f32,
@@ -29,7 +30,9 @@ pub(crate) struct GridRay<P> {
 impl<P> GridRay<P> {
     #[inline(always)]
     fn new<K: Kernel<Pre = P>>(ray: &Ray, bounds: &Aabb) -> Option<Self> {
-        let slack = ray_slack(ray, bounds);
+        // `ray_slack` is `+inf` when not finite; clamped so that margins never make `inf − inf`
+        // (a slack of f32::MAX still makes every decision conservative).
+        let slack = ray_slack(ray, bounds).min(f32::MAX);
         let lo = ray.t_min - margin(ray.t_min, slack);
         let hi = ray.t_max + margin(ray.t_max, slack);
         if lo.is_nan() || hi.is_nan() || lo > hi {
@@ -38,6 +41,7 @@ impl<P> GridRay<P> {
         Some(GridRay {
             pre: K::prepare(ray),
             org: ray.org.to_array(),
+            dir: ray.dir.to_array(),
             inv: ray.dir.recip().to_array(),
             neg: [0, 1, 2].map(|a| ray.dir[a].is_sign_negative()),
             t_min: ray.t_min,
@@ -48,24 +52,18 @@ impl<P> GridRay<P> {
         })
     }
 
-    /// `t` moved earlier by its margin (`±inf` stay).
+    /// `t` moved earlier by at least its margin `κ·|t| + slack` (`±inf` stay): `t·(1 ∓ 2κ) −
+    /// slack`, whose two roundings (≤ 1 ulp of `t` each) stay far inside the extra `κ·|t|`
+    /// (8 ulps); the slack is finite ([`GridRay::new`] clamps it), so no `inf − inf` arises.
     #[inline(always)]
     fn lower(&self, t: f32) -> f32 {
-        if t.is_infinite() {
-            t
-        } else {
-            t - margin(t, self.slack)
-        }
+        t * if t >= 0.0 { 1.0 - 2.0 * KAPPA } else { 1.0 + 2.0 * KAPPA } - self.slack
     }
 
-    /// `t` moved later by its margin (`±inf` stay).
+    /// `t` moved later by at least its margin (`±inf` stay), as [`Self::lower`].
     #[inline(always)]
     fn upper(&self, t: f32) -> f32 {
-        if t.is_infinite() {
-            t
-        } else {
-            t + margin(t, self.slack)
-        }
+        t * if t >= 0.0 { 1.0 + 2.0 * KAPPA } else { 1.0 - 2.0 * KAPPA } + self.slack
     }
 
     /// The interval of the ray in the closed box `[min, max]` within `[t0, t1]`, or `None`. An axis
@@ -117,6 +115,8 @@ struct Axis<'a> {
     inv: f32,
     lo: u32,
     hi: u32,
+    /// `T(hi + 1)` (`+inf` at the last cell).
+    tn: f32,
     /// When `hi + 1` becomes a candidate: `T(hi + 1) − m` (`+inf` at the last cell).
     enter: f32,
     /// When `lo` stops being one: `T(lo + 1) + m` (only meaningful while `lo < hi`).
@@ -139,21 +139,6 @@ impl Axis<'_> {
         } else {
             c
         }
-    }
-
-    /// Number of leading `q` in `1..n` for which `pred(T(q))` holds (`pred` monotone).
-    #[inline(always)]
-    fn count(&self, pred: impl Fn(f32) -> bool) -> u32 {
-        let (mut a, mut b) = (1u32, self.n);
-        while a < b {
-            let m = a + (b - a) / 2;
-            if pred(self.cross(m)) {
-                a = m + 1;
-            } else {
-                b = m;
-            }
-        }
-        a - 1
     }
 }
 
@@ -180,6 +165,7 @@ pub(crate) fn walk<P, V: Visitor>(
             inv,
             lo: 0,
             hi: 0,
+            tn: f32::INFINITY,
             enter: f32::INFINITY,
             exit: f32::INFINITY,
         };
@@ -189,11 +175,34 @@ pub(crate) fn walk<P, V: Visitor>(
             s.lo = inner.partition_point(|&x| x < s.o) as u32;
             s.hi = (inner.partition_point(|&x| x <= s.o) as u32).max(s.lo);
         } else {
-            s.lo = s.count(|t| r.upper(t) < t0);
-            s.hi = s.count(|t| r.lower(t) <= t0).max(s.lo);
-            if s.hi + 1 < n {
-                s.enter = r.lower(s.cross(s.hi + 1));
+            // Start from the cell of the computed entry point, then settle the candidate range by
+            // the crossings themselves (the estimate only saves work; any start gives the same).
+            let (p0, pn) = (p[0], p[n as usize]);
+            let x = (r.org[a] + t0 * r.dir[a] - p0) / (pn - p0) * n as f32;
+            let c = (x.max(0.0).min((n - 1) as f32)) as u32;
+            let mut g = if s.neg { n - 1 - c } else { c };
+            // lo: the first cell not left before t0 (`upper(T(q)) < t0` holds for q ≤ lo only).
+            while g > 0 && !(r.upper(s.cross(g)) < t0) {
+                g -= 1;
             }
+            while g + 1 < n && r.upper(s.cross(g + 1)) < t0 {
+                g += 1;
+            }
+            s.lo = g;
+            // hi: the last cell entered by t0 (`lower(T(q)) ≤ t0`).
+            let mut h = g;
+            while h + 1 < n {
+                let tn = s.cross(h + 1);
+                let e = r.lower(tn);
+                if e <= t0 {
+                    h += 1;
+                } else {
+                    s.tn = tn;
+                    s.enter = e;
+                    break;
+                }
+            }
+            s.hi = h;
             if s.lo < s.hi {
                 s.exit = r.upper(s.cross(s.lo + 1));
             }
@@ -239,14 +248,16 @@ pub(crate) fn walk<P, V: Visitor>(
         }
         let s = &mut ax[a];
         s.hi += 1;
-        s.enter = if s.hi + 1 < s.n {
-            r.lower(s.cross(s.hi + 1))
+        if s.lo + 1 == s.hi {
+            // The plane just entered is the one `lo` leaves by.
+            s.exit = r.upper(s.tn);
+        }
+        s.tn = if s.hi + 1 < s.n {
+            s.cross(s.hi + 1)
         } else {
             f32::INFINITY
         };
-        if s.lo + 1 == s.hi {
-            s.exit = r.upper(s.cross(s.lo + 1));
-        }
+        s.enter = r.lower(s.tn);
         // The new cells: index `hi` on axis `a` times the candidates of the other two axes.
         let (b, c) = ((a + 1) % 3, (a + 2) % 3);
         let mut cell = [0u32; 3];
