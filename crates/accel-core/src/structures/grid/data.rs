@@ -55,6 +55,9 @@ pub struct GridData {
     pub index: Vec<u32>,
     /// Per global cell, its sub-grid's level or [`NONE`]; empty for a uniform grid.
     pub sub: Vec<u32>,
+    /// One bit per global cell: set when it holds references or a sub-grid (a small array the
+    /// walk reads before touching `offsets`, so empty cells cost no access to the large arrays).
+    pub occupied: Vec<u64>,
     /// With `copy`: the triangle of every reference, in index order; otherwise the scene's soup.
     pub tris: Vec<[Vec3; 3]>,
     /// Whether `tris` is the copy in index order.
@@ -75,6 +78,24 @@ impl GridData {
             let o = l.plane_off[a] as usize;
             &self.planes[o..o + l.res[a] as usize + 1]
         })
+    }
+
+    /// Whether global cell `c` holds references or a sub-grid.
+    #[inline(always)]
+    pub fn is_occupied(&self, c: u32) -> bool {
+        self.occupied[(c >> 6) as usize] & (1u64 << (c & 63)) != 0
+    }
+
+    /// The occupancy bits of `offsets` and `sub`.
+    pub fn occupancy(offsets: &[u32], sub: &[u32]) -> Vec<u64> {
+        let cells = offsets.len().saturating_sub(1);
+        let mut bits = vec![0u64; cells.div_ceil(64)];
+        for c in 0..cells {
+            if offsets[c] != offsets[c + 1] || sub.get(c).is_some_and(|&s| s != NONE) {
+                bits[c >> 6] |= 1 << (c & 63);
+            }
+        }
+        bits
     }
 
     /// Sub-grid of global cell `c`, if any.
@@ -105,6 +126,7 @@ impl GridData {
         }
         let bytes = 4
             * (self.offsets.len() + self.index.len() + self.sub.len() + self.planes.len())
+            + 8 * self.occupied.len()
             + if self.copy { 36 * self.tris.len() } else { 0 }
             + std::mem::size_of::<Level>() * self.levels.len();
         BuildStats {
@@ -167,6 +189,9 @@ impl GridData {
                     self.index[i]
                 ));
             }
+        }
+        if self.occupied != Self::occupancy(&self.offsets, &self.sub) {
+            return Err("occupancy bits differ from the cells' contents".into());
         }
         if !self.sub.is_empty() && self.sub.len() as u64 != cells {
             return Err("sub-grid links do not cover every cell".into());

@@ -165,7 +165,9 @@ impl<K: Kernel> Build for Grid<K> {
         )?;
         let f = fill(&soup, &ids, &level, pl, eps, p.exact_overlap)?;
         let tris = triangle_store(soup, &f.index, p.copy);
+        let occupied = GridData::occupancy(&f.offsets, &[]);
         let data = GridData {
+            occupied,
             levels: vec![level],
             planes,
             offsets: f.offsets,

@@ -219,32 +219,64 @@ pub(crate) fn walk<P, V: Visitor>(
             }
         }
     }
+    // Current cell of the clean state (every axis a single candidate, `lo == hi`).
+    let mut cur = [ax[0].cell(ax[0].lo), ax[1].cell(ax[1].lo), ax[2].cell(ax[2].lo)];
+    let mut clean = ax.iter().all(|s| s.lo == s.hi);
     loop {
-        let a = if ax[0].enter <= ax[1].enter {
-            if ax[0].enter <= ax[2].enter {
-                0
-            } else {
-                2
-            }
-        } else if ax[1].enter <= ax[2].enter {
-            1
-        } else {
-            2
-        };
+        // The next entry event (branch-free selection of the smallest `enter`).
+        let a01 = if ax[1].enter < ax[0].enter { 1 } else { 0 };
+        let a = if ax[2].enter < ax[a01].enter { 2 } else { a01 };
         let te = ax[a].enter;
         if !(te <= t1 && te <= v.limit()) {
             return true;
         }
-        // Cells left before `te` (exits at the same time as the entry are applied after it).
-        for s in ax.iter_mut() {
-            while s.lo < s.hi && s.exit < te {
-                s.lo += 1;
-                s.exit = if s.lo < s.hi {
-                    r.upper(s.cross(s.lo + 1))
-                } else {
-                    f32::INFINITY
-                };
+        if !clean {
+            // Cells left before `te` (exits at the same time as the entry are applied after it).
+            for s in ax.iter_mut() {
+                while s.lo < s.hi && s.exit < te {
+                    s.lo += 1;
+                    s.exit = if s.lo < s.hi {
+                        r.upper(s.cross(s.lo + 1))
+                    } else {
+                        f32::INFINITY
+                    };
+                }
             }
+            if ax.iter().all(|s| s.lo == s.hi) {
+                cur = [ax[0].cell(ax[0].lo), ax[1].cell(ax[1].lo), ax[2].cell(ax[2].lo)];
+                clean = true;
+            }
+        }
+        if clean {
+            // Plain DDA step, unless another entry comes before the cell left is done with.
+            let s = &mut ax[a];
+            let ex = r.upper(s.tn);
+            s.hi += 1;
+            s.tn = if s.hi + 1 < s.n {
+                s.cross(s.hi + 1)
+            } else {
+                f32::INFINITY
+            };
+            s.enter = r.lower(s.tn);
+            let c = s.cell(s.hi);
+            let next = ax[0].enter.min(ax[1].enter).min(ax[2].enter);
+            if ex < next {
+                ax[a].lo = ax[a].hi;
+                cur[a] = c;
+                if !v.visit(cur) {
+                    return false;
+                }
+                continue;
+            }
+            // Near-simultaneous crossings: the general sweep takes over.
+            ax[a].exit = ex;
+            clean = false;
+            let mut cell = cur;
+            cell[a] = c;
+            if !v.visit(cell) {
+                return false;
+            }
+            continue;
         }
         let s = &mut ax[a];
         s.hi += 1;
@@ -330,6 +362,9 @@ impl<K: Kernel, C: Counters, const MB: bool, const HIER: bool, const ANY: bool> 
         let g = self.g;
         let gi = self.level.global(cell);
         self.c.cell();
+        if !g.is_occupied(gi) {
+            return true;
+        }
         if HIER {
             if let Some(s) = g.sub_of(gi) {
                 self.c.node();

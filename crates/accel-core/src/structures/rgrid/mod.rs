@@ -329,6 +329,7 @@ fn assemble(
     }
     let tris = triangle_store(soup, &index, p.copy);
     GridData {
+        occupied: GridData::occupancy(&offsets, &sub),
         levels,
         planes,
         offsets,
