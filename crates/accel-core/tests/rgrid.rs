@@ -17,6 +17,7 @@ const SPECS: &[&str] = &[
     "rgrid:max_prims=1,max_depth=4",
     "rgrid:max_prims=2,max_depth=2,density=0.5",
     "rgrid:density=4,max_prims=4",
+    "rgrid:top_density=0.1,density=3,max_prims=2",
     "rgrid:max_depth=1",
     "rgrid:exact_overlap=false,max_prims=3",
     "rgrid:mailbox=true,max_prims=2",
@@ -147,6 +148,7 @@ fn bad_parameters_are_clear_errors() {
         ("rgrid:density=0", "density"),
         ("rgrid:density=-2", "density"),
         ("rgrid:density=nan", "density"),
+        ("rgrid:top_density=0", "top_density"),
         ("rgrid:max_prims=0", "max_prims"),
         ("rgrid:max_prims=-1", "max_prims"),
         ("rgrid:max_depth=0", "1..=16"),
@@ -155,7 +157,7 @@ fn bad_parameters_are_clear_errors() {
         ("rgrid:mailbox=perhaps", "true|false"),
         ("rgrid:kernel=simd", "mt|watertight"),
         ("rgrid:res=4x4x4", "valid parameters"),
-        ("rgrid:density=10000,mem_limit=1", "MiB"),
+        ("rgrid:top_density=10000,mem_limit=1", "MiB"),
     ] {
         let e = build_err(spec, &s);
         assert!(

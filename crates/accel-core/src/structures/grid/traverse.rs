@@ -57,13 +57,21 @@ impl<P> GridRay<P> {
     /// (8 ulps); the slack is finite ([`GridRay::new`] clamps it), so no `inf − inf` arises.
     #[inline(always)]
     fn lower(&self, t: f32) -> f32 {
-        t * if t >= 0.0 { 1.0 - 2.0 * KAPPA } else { 1.0 + 2.0 * KAPPA } - self.slack
+        t * if t >= 0.0 {
+            1.0 - 2.0 * KAPPA
+        } else {
+            1.0 + 2.0 * KAPPA
+        } - self.slack
     }
 
     /// `t` moved later by at least its margin (`±inf` stay), as [`Self::lower`].
     #[inline(always)]
     fn upper(&self, t: f32) -> f32 {
-        t * if t >= 0.0 { 1.0 + 2.0 * KAPPA } else { 1.0 - 2.0 * KAPPA } + self.slack
+        t * if t >= 0.0 {
+            1.0 + 2.0 * KAPPA
+        } else {
+            1.0 - 2.0 * KAPPA
+        } + self.slack
     }
 
     /// The interval of the ray in the closed box `[min, max]` within `[t0, t1]`, or `None`. An axis
@@ -182,7 +190,7 @@ pub(crate) fn walk<P, V: Visitor>(
             let c = (x.max(0.0).min((n - 1) as f32)) as u32;
             let mut g = if s.neg { n - 1 - c } else { c };
             // lo: the first cell not left before t0 (`upper(T(q)) < t0` holds for q ≤ lo only).
-            while g > 0 && !(r.upper(s.cross(g)) < t0) {
+            while g > 0 && r.upper(s.cross(g)) >= t0 {
                 g -= 1;
             }
             while g + 1 < n && r.upper(s.cross(g + 1)) < t0 {
@@ -220,7 +228,11 @@ pub(crate) fn walk<P, V: Visitor>(
         }
     }
     // Current cell of the clean state (every axis a single candidate, `lo == hi`).
-    let mut cur = [ax[0].cell(ax[0].lo), ax[1].cell(ax[1].lo), ax[2].cell(ax[2].lo)];
+    let mut cur = [
+        ax[0].cell(ax[0].lo),
+        ax[1].cell(ax[1].lo),
+        ax[2].cell(ax[2].lo),
+    ];
     let mut clean = ax.iter().all(|s| s.lo == s.hi);
     loop {
         // The next entry event (branch-free selection of the smallest `enter`).
@@ -243,7 +255,11 @@ pub(crate) fn walk<P, V: Visitor>(
                 }
             }
             if ax.iter().all(|s| s.lo == s.hi) {
-                cur = [ax[0].cell(ax[0].lo), ax[1].cell(ax[1].lo), ax[2].cell(ax[2].lo)];
+                cur = [
+                    ax[0].cell(ax[0].lo),
+                    ax[1].cell(ax[1].lo),
+                    ax[2].cell(ax[2].lo),
+                ];
                 clean = true;
             }
         }

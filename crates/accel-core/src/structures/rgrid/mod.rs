@@ -39,8 +39,10 @@ pub const MAX_LEVELS: u32 = 16;
 /// Parameters of [`RGrid`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RGridParams {
-    /// Density λ of every level: the root has about λ·N cells, a sub-grid about λ·count.
+    /// Density λ of the sub-grids: a cell with `count` references gets about λ·count cells.
     pub density: f64,
+    /// Density of the root level (about `top_density`·N cells).
+    pub top_density: f64,
     /// A cell with more references than this gets a sub-grid.
     pub max_prims: u32,
     /// Most levels, root included (1 = a uniform grid).
@@ -61,6 +63,7 @@ impl Default for RGridParams {
     fn default() -> Self {
         RGridParams {
             density: 1.0,
+            top_density: 1.0,
             max_prims: 8,
             max_depth: 3,
             exact_overlap: true,
@@ -76,7 +79,11 @@ impl ParamSet for RGridParams {
     const KEYS: &'static [(&'static str, &'static str)] = &[
         (
             "density",
-            "number in (0, 10000]: cells ≈ density·count per level (default 1)",
+            "number in (0, 10000]: sub-grid cells ≈ density·count (default 1)",
+        ),
+        (
+            "top_density",
+            "number in (0, 10000]: root cells ≈ top_density·N (default 1)",
         ),
         (
             "max_prims",
@@ -102,6 +109,7 @@ impl ParamSet for RGridParams {
     fn set(&mut self, key: &str, v: &str) -> Result<(), String> {
         match key {
             "density" => self.density = parse_density(v)?,
+            "top_density" => self.top_density = parse_density(v)?,
             "max_prims" => {
                 let m: u32 = parse_value(v, "integer >= 1")?;
                 if m == 0 {
@@ -179,7 +187,7 @@ fn build_levels(
     p: &RGridParams,
 ) -> Result<Vec<Built>, BuildError> {
     let n = soup.len();
-    let res = resolution(hi - lo, n, p.density, MAX_RES_AXIS);
+    let res = resolution(hi - lo, n, p.top_density, MAX_RES_AXIS);
     let mut total_cells: u64 = res.iter().map(|&r| r as u64).product();
     let what = |cells: u64| format!("recursive grid of {cells} cells");
     check_cell_count(total_cells, "density", what(total_cells))?;
