@@ -99,8 +99,11 @@ pub fn range_cells(r: &[(u32, u32); 3]) -> u64 {
 }
 
 /// The reference rule: whether `tri` is stored in `cell` (of candidate range `r`): every cell of
-/// its box range when `exact` is off or the range is a single cell (a triangle inside the grid
-/// overlaps the one fat cell its box meets), else the conservative SAT test on the fat cell.
+/// its box range when `exact` is off or the range spans several cells on one axis at most, else
+/// the conservative SAT test on the fat cell. The shortcut only ever adds references: a triangle
+/// whose box meets a single fat slab on two axes meets, being connected, every fat slab of its
+/// range on the third, inside that one slab of the other two (the SAT test would say so too,
+/// unless the triangle sticks out of a sub-grid's box, where a reference too many is harmless).
 #[inline]
 pub fn stored_in(
     planes: [&[f32]; 3],
@@ -110,7 +113,8 @@ pub fn stored_in(
     eps: f32,
     exact: bool,
 ) -> bool {
-    !exact || range_cells(r) == 1 || tri_overlaps_box(tri, &fat_cell(planes, cell, eps))
+    let spans = r.iter().filter(|&&(a, b)| b > a).count();
+    !exact || spans <= 1 || tri_overlaps_box(tri, &fat_cell(planes, cell, eps))
 }
 
 /// Upper bound on the references of `ids` in a level: the sum of their candidate range sizes.

@@ -65,7 +65,7 @@ impl Default for RGridParams {
             density: 1.0,
             top_density: 1.0,
             max_prims: 8,
-            max_depth: 3,
+            max_depth: 2,
             exact_overlap: true,
             copy: true,
             mailbox: false,
@@ -91,7 +91,7 @@ impl ParamSet for RGridParams {
         ),
         (
             "max_depth",
-            "integer 1..=16: most levels, root included (default 3)",
+            "integer 1..=16: most levels, root included (default 2)",
         ),
         (
             "exact_overlap",
