@@ -19,7 +19,7 @@ const SPECS: &[&str] = &[
     "grid:res=1x1x1",
     "grid:res=7x3x5",
     "grid:exact_overlap=false",
-    "grid:mailbox=true",
+    "grid:mailbox=false",
     "grid:copy=false,mailbox=true",
 ];
 
@@ -78,7 +78,7 @@ fn lattice_boundaries() {
         &s,
         &[
             "grid:res=4x4x4",
-            "grid:res=4x4x4,mailbox=true",
+            "grid:res=4x4x4,mailbox=false",
             "grid:res=8x4x2,exact_overlap=false",
             "grid:res=1x1x1",
             "grid:res=4x1x1",

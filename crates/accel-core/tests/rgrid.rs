@@ -20,7 +20,7 @@ const SPECS: &[&str] = &[
     "rgrid:top_density=0.1,density=3,max_prims=2",
     "rgrid:max_depth=1",
     "rgrid:exact_overlap=false,max_prims=3",
-    "rgrid:mailbox=true,max_prims=2",
+    "rgrid:mailbox=false,max_prims=2",
     "rgrid:copy=false,density=0.2,max_prims=1,max_depth=6",
 ];
 

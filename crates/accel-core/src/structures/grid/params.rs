@@ -39,7 +39,7 @@ impl Default for GridParams {
             res: None,
             exact_overlap: true,
             copy: true,
-            mailbox: false,
+            mailbox: true,
             kernel: KernelKind::Watertight,
             mem_limit: DEFAULT_MEM_LIMIT_MIB,
         }
@@ -115,7 +115,7 @@ impl ParamSet for GridParams {
             "copy",
             "true|false: copy triangles in reference order (default true)",
         ),
-        ("mailbox", "true|false (default false)"),
+        ("mailbox", "true|false: 32-entry mailbox (default true)"),
         ("kernel", "mt|watertight (default watertight)"),
         ("mem_limit", "MiB budget of the build (default 8192)"),
     ];

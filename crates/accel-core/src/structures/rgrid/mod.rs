@@ -68,7 +68,7 @@ impl Default for RGridParams {
             max_depth: 2,
             exact_overlap: true,
             copy: true,
-            mailbox: false,
+            mailbox: true,
             kernel: KernelKind::Watertight,
             mem_limit: DEFAULT_MEM_LIMIT_MIB,
         }
@@ -101,7 +101,7 @@ impl ParamSet for RGridParams {
             "copy",
             "true|false: copy triangles in reference order (default true)",
         ),
-        ("mailbox", "true|false (default false)"),
+        ("mailbox", "true|false: 32-entry mailbox (default true)"),
         ("kernel", "mt|watertight (default watertight)"),
         ("mem_limit", "MiB budget of the build (default 8192)"),
     ];
