@@ -7,7 +7,9 @@
 //! stored explicitly per axis (`lo`, `hi` exact, interior ones rounded once from f64), so the
 //! build and the traversal use the very same f32 planes. Storage is one `u32` offsets array
 //! (cells + 1) and one `u32` index array (ascending triangle ids per cell), plus by default a
-//! copy of the triangles in index order (`copy=true`: the cell's triangles are contiguous).
+//! copy of the triangles in index order (`copy=true`: the cell's triangles are contiguous), and
+//! one occupancy bit per cell (read before the offsets, so empty cells touch no large array).
+//! Mailboxing (`mailbox=true`, default) is the kd-tree's 32-entry direct-mapped table.
 //!
 //! # Exactness against brute force
 //!
@@ -24,10 +26,11 @@
 //!   origins within ~16 scene sizes), e.g. a ray lying just beside a cell face, parallel to it.
 //!   Rays are clipped to the root box enlarged by ε too.
 //! - **Margins** (traversal). Plane crossings `T = (plane − o)·(1/d)` carry a relative error
-//!   ≤ γ(3); each crossing is treated as the interval `[T − m, T + m]`, `m = κ·|T| + κ_abs·L/|d|∞`
-//!   ([`crate::conservative::margin`], the kd-tree's margin). On each axis the candidate cells at
+//!   ≤ γ(3); each crossing is treated as the interval `[T − m, T + m]`, `m ≥ κ·|T| + κ_abs·L/|d|∞`
+//!   (the kd-tree's margin, [`crate::conservative::margin`]; computed as `T·(1 ∓ 2κ) ∓ slack`
+//!   so that its own roundings stay inside it). On each axis the candidate cells at
 //!   `t` are those whose crossing interval, so widened, contains `t` (one or two cells), and a cell
-//!   is visited when it becomes a candidate on all three axes: the walk ([`traverse`]) is an
+//!   is visited when it becomes a candidate on all three axes: the walk (`traverse::walk`) is an
 //!   event sweep over the widened crossings. Each axis's index only grows, so each cell becomes a
 //!   candidate at most once (visited once), and every cell the exact ray touches, even for less
 //!   than an ulp at a vertex or along a face, is visited (no skip). The common step (no other
