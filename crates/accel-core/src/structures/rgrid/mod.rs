@@ -62,8 +62,8 @@ pub struct RGridParams {
 impl Default for RGridParams {
     fn default() -> Self {
         RGridParams {
-            density: 1.0,
-            top_density: 1.0,
+            density: 2.0,
+            top_density: 0.1,
             max_prims: 8,
             max_depth: 2,
             exact_overlap: true,
@@ -79,11 +79,11 @@ impl ParamSet for RGridParams {
     const KEYS: &'static [(&'static str, &'static str)] = &[
         (
             "density",
-            "number in (0, 10000]: sub-grid cells ≈ density·count (default 1)",
+            "number in (0, 10000]: sub-grid cells ≈ density·count (default 2)",
         ),
         (
             "top_density",
-            "number in (0, 10000]: root cells ≈ top_density·N (default 1)",
+            "number in (0, 10000]: root cells ≈ top_density·N (default 0.1)",
         ),
         (
             "max_prims",
