@@ -3,6 +3,8 @@
 
 pub mod bruteforce;
 pub mod bruteforce2d;
+pub mod grid;
 pub mod kdtree;
 pub mod octree;
 pub mod quadtree;
+pub mod rgrid;
