@@ -471,7 +471,8 @@ fn out_of_plane_rays_respect_the_wall_height() {
 
 #[test]
 fn three_d_structures_run_on_the_extrusion() {
-    // The kd-tree equals the 3-D brute force bit for bit on extruded 2-D scenes (in-plane rays).
+    // Every 3-D structure equals the 3-D brute force bit for bit on extruded 2-D scenes
+    // (in-plane and adversarial rays), closest and any hit.
     for spec in [
         "segments2d:n=300,seed=2",
         "floorplan2d:rooms=9",
@@ -493,6 +494,30 @@ fn three_d_structures_run_on_the_extrusion() {
                 "{spec}: ray {i} {} kd {got:?} bf {want:?}",
                 r.to_hex()
             );
+        }
+        for accel in ["grid", "rgrid", "octree", "octree:placement=inner"] {
+            let a = accel_core::spec::build_spec(&accel.parse().unwrap(), s.clone())
+                .unwrap_or_else(|e| panic!("{accel} on {spec}: {e}"));
+            a.validate()
+                .unwrap_or_else(|e| panic!("{accel} on {spec}: {e}"));
+            let mut got = vec![None; rays.len()];
+            a.intersect_batch(&rays, &mut got);
+            let mut any = vec![false; rays.len()];
+            a.occluded_batch(&rays, &mut any);
+            for (i, r) in rays.iter().enumerate() {
+                assert!(
+                    hits_equal(&got[i], &truth[i]),
+                    "{accel} on {spec}: ray {i} {} got {:?} bf {:?}",
+                    r.to_hex(),
+                    got[i],
+                    truth[i]
+                );
+                assert_eq!(
+                    any[i],
+                    truth[i].is_some(),
+                    "{accel} any-hit on {spec}: ray {i}"
+                );
+            }
         }
     }
 }
