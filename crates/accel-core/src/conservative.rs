@@ -71,6 +71,41 @@ pub fn margin(t: f32, slack: f32) -> f32 {
     slack + KAPPA * t.abs()
 }
 
+/// Conservative slab test of the closed box `[min, max]` in N dimensions over `[lo, hi]`, for a
+/// ray with origin `org` and reciprocal direction `inv`: a box the ray misses by less than the
+/// margin `slack + KAPPA·max(|tn|, |tf|)` (in t) counts as hit, with the interval collapsed to its
+/// entry. Axes where the origin lies on a slab plane of a ±0 component (`0·inf = NaN`) impose
+/// nothing (the ray lies in that plane, inside the closed slab).
+#[inline(always)]
+pub fn clip_slabs<const N: usize>(
+    org: &[f32; N],
+    inv: &[f32; N],
+    min: &[f32; N],
+    max: &[f32; N],
+    lo: f32,
+    hi: f32,
+    slack: f32,
+) -> Option<(f32, f32)> {
+    let (mut tn, mut tf) = (lo, hi);
+    for a in 0..N {
+        let t0 = (min[a] - org[a]) * inv[a];
+        let t1 = (max[a] - org[a]) * inv[a];
+        if t0.is_nan() || t1.is_nan() {
+            continue;
+        }
+        let (n, f) = if t0 > t1 { (t1, t0) } else { (t0, t1) };
+        tn = tn.max(n);
+        tf = tf.min(f);
+    }
+    if tn <= tf {
+        Some((tn, tf))
+    } else if tn <= tf + slack + KAPPA * tn.abs().max(tf.abs()) {
+        Some((tn, tn))
+    } else {
+        None
+    }
+}
+
 /// Whether triangle `tri` may touch the closed box `b` (conservative: never `false` when it does).
 pub fn tri_overlaps_box(tri: &[Vec3; 3], b: &Aabb) -> bool {
     let bmin = b.min.as_dvec3();

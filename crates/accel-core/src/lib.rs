@@ -17,6 +17,7 @@ pub mod registry;
 pub mod scene;
 pub mod spec;
 pub mod structures;
+pub(crate) mod traversal;
 pub mod ulp;
 
 pub use accel::{

@@ -144,6 +144,15 @@ pub fn parse_value<T: std::str::FromStr>(v: &str, what: &str) -> Result<T, Strin
     v.parse::<T>().map_err(|_| format!("expected {what}"))
 }
 
+/// Parse a boolean (`true|1|on|yes`, `false|0|off|no`).
+pub fn parse_bool(v: &str) -> Result<bool, String> {
+    match v {
+        "true" | "1" | "on" | "yes" => Ok(true),
+        "false" | "0" | "off" | "no" => Ok(false),
+        _ => Err("expected true|false".into()),
+    }
+}
+
 /// Parse a choice among `names`.
 pub fn parse_choice<T: Copy>(v: &str, choices: &[(&str, T)]) -> Result<T, String> {
     choices

@@ -8,8 +8,7 @@ use crate::geom::{Aabb, Hit, Ray};
 use crate::kernel::Kernel;
 use glam::Vec3;
 
-/// Mailbox size (direct-mapped by the low bits of the primitive id), as in the kd-tree.
-const MAILBOX: usize = 32;
+use crate::traversal::Mailbox;
 
 /// Per-ray data of a grid query.
 pub(crate) struct GridRay<P> {
@@ -319,32 +318,6 @@ pub(crate) fn walk<P, V: Visitor>(
                 }
             }
         }
-    }
-}
-
-/// A per-query table of recently tested primitive ids (off: never seen).
-struct Mailbox<const ON: bool> {
-    ids: [u32; MAILBOX],
-}
-
-impl<const ON: bool> Mailbox<ON> {
-    #[inline(always)]
-    fn new() -> Self {
-        Mailbox {
-            ids: [u32::MAX; MAILBOX],
-        }
-    }
-
-    /// Whether `id` was tested already (recording it otherwise).
-    #[inline(always)]
-    fn seen(&mut self, id: u32) -> bool {
-        if !ON {
-            return false;
-        }
-        let slot = &mut self.ids[id as usize % MAILBOX];
-        let hit = *slot == id;
-        *slot = id;
-        hit
     }
 }
 

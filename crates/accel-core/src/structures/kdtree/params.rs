@@ -230,13 +230,7 @@ impl KdParams {
     }
 }
 
-pub(crate) fn parse_bool(v: &str) -> Result<bool, String> {
-    match v {
-        "true" | "1" | "on" | "yes" => Ok(true),
-        "false" | "0" | "off" | "no" => Ok(false),
-        _ => Err("expected true|false".into()),
-    }
-}
+pub(crate) use crate::spec::parse_bool;
 
 fn parse_pos_f32(v: &str, what: &str) -> Result<f32, String> {
     let x: f32 = parse_value(v, what)?;

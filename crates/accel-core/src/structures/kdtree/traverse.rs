@@ -52,9 +52,6 @@ use glam::Vec3;
 
 pub use crate::conservative::{KAPPA, KAPPA_ABS};
 
-/// Mailbox size (direct-mapped by the low bits of the primitive id).
-const MAILBOX: usize = 32;
-
 /// Per-ray data.
 struct RayCtx<P> {
     pre: P,
@@ -120,24 +117,7 @@ impl<P> RayCtx<P> {
     /// Axes where the origin lies on a slab plane of a ±0 component (`0·inf = NaN`) impose nothing.
     #[inline(always)]
     fn clip_box(&self, min: &[f32; 3], max: &[f32; 3], lo: f32, hi: f32) -> Option<(f32, f32)> {
-        let (mut tn, mut tf) = (lo, hi);
-        for a in 0..3 {
-            let t0 = (min[a] - self.org[a]) * self.inv[a];
-            let t1 = (max[a] - self.org[a]) * self.inv[a];
-            if t0.is_nan() || t1.is_nan() {
-                continue;
-            }
-            let (n, f) = if t0 > t1 { (t1, t0) } else { (t0, t1) };
-            tn = tn.max(n);
-            tf = tf.min(f);
-        }
-        if tn <= tf {
-            Some((tn, tf))
-        } else if tn <= tf + self.node_margin(tn, tf) {
-            Some((tn, tn))
-        } else {
-            None
-        }
+        crate::conservative::clip_slabs(&self.org, &self.inv, min, max, lo, hi, self.slack)
     }
 }
 
@@ -154,55 +134,7 @@ enum Step {
     },
 }
 
-/// A per-call table of recently tested primitive ids.
-pub(crate) struct Mailbox<const ON: bool> {
-    ids: [u32; MAILBOX],
-}
-
-impl<const ON: bool> Mailbox<ON> {
-    #[inline(always)]
-    pub(crate) fn new() -> Self {
-        Mailbox {
-            ids: [u32::MAX; MAILBOX],
-        }
-    }
-
-    /// Whether `id` was already tested by this ray (and record it otherwise).
-    #[inline(always)]
-    pub(crate) fn seen(&mut self, id: u32) -> bool {
-        if !ON {
-            return false;
-        }
-        let slot = &mut self.ids[id as usize % MAILBOX];
-        if *slot == id {
-            true
-        } else {
-            *slot = id;
-            false
-        }
-    }
-}
-
-/// The best hit so far; `prim == u32::MAX` means none, and `t` is then the ray's `t_max`.
-#[derive(Clone, Copy)]
-pub(crate) struct Best {
-    pub(crate) t: f32,
-    pub(crate) prim: u32,
-    pub(crate) u: f32,
-    pub(crate) v: f32,
-}
-
-impl Best {
-    #[inline(always)]
-    pub(crate) fn hit(&self) -> Option<Hit> {
-        (self.prim != u32::MAX).then_some(Hit {
-            t: self.t,
-            prim: self.prim,
-            u: self.u,
-            v: self.v,
-        })
-    }
-}
+pub(crate) use crate::traversal::{Best, Mailbox};
 
 impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     #[inline(always)]
@@ -332,12 +264,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     ) -> Option<Hit> {
         let ctx = self.ray_ctx(ray);
         let (mut tn, mut tf) = self.root_interval(&ctx)?;
-        let mut best = Best {
-            t: ray.t_max,
-            prim: u32::MAX,
-            u: 0.0,
-            v: 0.0,
-        };
+        let mut best = Best::none(ray.t_max);
         let mut mb = Mailbox::<MB>::new();
         let mut stack = [(0u32, 0f32, 0f32); MAX_DEPTH as usize];
         let mut sp = 0usize;
@@ -419,12 +346,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     ) -> Option<Hit> {
         let ctx = self.ray_ctx(ray);
         let (tn, tf) = self.root_interval(&ctx)?;
-        let mut best = Best {
-            t: ray.t_max,
-            prim: u32::MAX,
-            u: 0.0,
-            v: 0.0,
-        };
+        let mut best = Best::none(ray.t_max);
         let mut mb = Mailbox::<MB>::new();
         self.recurse(&ctx, 0, tn, tf, &mut best, &mut mb, c);
         best.hit()

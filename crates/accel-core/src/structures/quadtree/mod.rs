@@ -25,9 +25,9 @@ use crate::conservative::seg_overlaps_box;
 use crate::geom::{Hit, Ray};
 use crate::planar::Planar;
 use crate::scene::Scene;
+use crate::spec::parse_bool;
 use crate::spec::{parse_choice, parse_value, ParamSet};
 use crate::structures::bruteforce2d::require_planar;
-use crate::structures::kdtree::params::parse_bool;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 

@@ -45,7 +45,7 @@ use crate::accel::Counters;
 use crate::conservative::{margin, ray_slack};
 use crate::geom::{Aabb, Hit, Ray};
 use crate::planar::{intersect_segment, SegPre};
-use crate::structures::kdtree::traverse::Mailbox;
+use crate::traversal::{Best, Mailbox};
 use glam::Vec3;
 
 /// Stack capacity: 3 pending siblings per level plus the last 4 children.
@@ -72,34 +72,8 @@ impl Ctx {
     /// misses by less than the margin counts as hit (interval collapsed to its entry).
     #[inline(always)]
     fn clip(&self, min: &[f32; 2], max: &[f32; 2], lo: f32, hi: f32) -> Option<(f32, f32)> {
-        let (mut tn, mut tf) = (lo, hi);
-        for a in 0..2 {
-            let t0 = (min[a] - self.org[a]) * self.inv[a];
-            let t1 = (max[a] - self.org[a]) * self.inv[a];
-            if t0.is_nan() || t1.is_nan() {
-                continue;
-            }
-            let (n, f) = if t0 > t1 { (t1, t0) } else { (t0, t1) };
-            tn = tn.max(n);
-            tf = tf.min(f);
-        }
-        if tn <= tf {
-            Some((tn, tf))
-        } else if tn <= tf + self.slack + crate::conservative::KAPPA * tn.abs().max(tf.abs()) {
-            Some((tn, tn))
-        } else {
-            None
-        }
+        crate::conservative::clip_slabs(&self.org, &self.inv, min, max, lo, hi, self.slack)
     }
-}
-
-/// The best hit so far; `prim == u32::MAX` means none (then `t` is the ray's `t_max`).
-#[derive(Clone, Copy)]
-struct Best {
-    t: f32,
-    prim: u32,
-    u: f32,
-    v: f32,
 }
 
 impl QuadTree {
@@ -212,12 +186,7 @@ impl QuadTree {
         let x = self.ctx(ray)?;
         let (tn, tf) = self.root_interval(&x)?;
         let segs = self.planar.segments();
-        let mut best = Best {
-            t: ray.t_max,
-            prim: u32::MAX,
-            u: 0.0,
-            v: 0.0,
-        };
+        let mut best = Best::none(ray.t_max);
         let mut mb = Mailbox::<MB>::new();
         let mut stack = [(0u32, 0f32, 0f32); STACK];
         stack[0] = (0, tn, tf);
