@@ -153,6 +153,27 @@ pub fn parse_bool(v: &str) -> Result<bool, String> {
     }
 }
 
+/// Parse a kernel name (`mt|watertight`).
+pub fn parse_kernel(v: &str) -> Result<crate::kernel::KernelKind, String> {
+    use crate::kernel::KernelKind;
+    parse_choice(
+        v,
+        &[
+            ("mt", KernelKind::MollerTrumbore),
+            ("watertight", KernelKind::Watertight),
+        ],
+    )
+}
+
+/// Parse a memory budget in MiB (integer ≥ 1), the `mem_limit=` of the structures that have it.
+pub fn parse_mem_limit(v: &str) -> Result<u64, String> {
+    let m: u64 = parse_value(v, "integer >= 1 (MiB)")?;
+    if m == 0 {
+        return Err("expected integer >= 1 (MiB)".into());
+    }
+    Ok(m)
+}
+
 /// Parse a choice among `names`.
 pub fn parse_choice<T: Copy>(v: &str, choices: &[(&str, T)]) -> Result<T, String> {
     choices

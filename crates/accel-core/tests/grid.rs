@@ -4,7 +4,6 @@
 
 mod kdtree_support;
 
-use accel_core::procedural::generate;
 use accel_core::rays::{generate as gen_rays, RayKind};
 use accel_core::structures::grid::{Grid, GridParams};
 use accel_core::{AccelSpec, Build, Ray, Scene, Vec3, Watertight};
@@ -23,24 +22,9 @@ const SPECS: &[&str] = &[
     "grid:copy=false,mailbox=true",
 ];
 
-fn procedural(spec: &str) -> Arc<Scene> {
-    Arc::new(generate(spec).unwrap_or_else(|e| panic!("{spec}: {e}")))
-}
-
 #[test]
 fn every_option_on_procedural_scenes() {
-    for spec in [
-        "soup:n=1500,seed=3",
-        "sphere:tris=2000",
-        "stadium:ratio=100,tris=1500",
-        "rooms:nx=2,ny=2,levels=1",
-    ] {
-        let s = procedural(spec);
-        check_specs(&s, SPECS, &rays(&s, 360, 11), spec);
-    }
-    for s in [box_room(), quad_grid(), soup(400, 5)] {
-        check_specs(&s, SPECS, &rays(&s, 360, 12), s.name());
-    }
+    check_specs_on_test_scenes(SPECS, 360, 11);
 }
 
 /// Surface-born rays (diffuse, shadow) as the benchmarks trace them, plus adversarial ones.
@@ -183,17 +167,6 @@ fn stats_count_cells_and_references() {
         "{}",
         a.nodes
     );
-}
-
-fn build_err(spec: &str, scene: &Arc<Scene>) -> String {
-    let s: AccelSpec = match spec.parse() {
-        Ok(s) => s,
-        Err(e) => return e.to_string(),
-    };
-    match accel_core::spec::build_spec(&s, scene.clone()) {
-        Ok(_) => panic!("{spec} should be refused"),
-        Err(e) => e.to_string(),
-    }
 }
 
 #[test]

@@ -5,12 +5,10 @@
 
 mod kdtree_support;
 
-use accel_core::procedural::generate;
 use accel_core::rays::{generate as gen_rays, RayKind};
 use accel_core::structures::rgrid::{RGrid, RGridParams};
-use accel_core::{Accel, AccelSpec, Build, Scene, Watertight};
+use accel_core::{Accel, AccelSpec, Build, Watertight};
 use kdtree_support::*;
-use std::sync::Arc;
 
 const SPECS: &[&str] = &[
     "rgrid",
@@ -24,24 +22,9 @@ const SPECS: &[&str] = &[
     "rgrid:copy=false,density=0.2,max_prims=1,max_depth=6",
 ];
 
-fn procedural(spec: &str) -> Arc<Scene> {
-    Arc::new(generate(spec).unwrap_or_else(|e| panic!("{spec}: {e}")))
-}
-
 #[test]
 fn every_option_on_procedural_scenes() {
-    for spec in [
-        "soup:n=1500,seed=3",
-        "sphere:tris=2000",
-        "stadium:ratio=100,tris=1500",
-        "rooms:nx=2,ny=2,levels=1",
-    ] {
-        let s = procedural(spec);
-        check_specs(&s, SPECS, &rays(&s, 300, 13), spec);
-    }
-    for s in [box_room(), quad_grid(), soup(400, 6)] {
-        check_specs(&s, SPECS, &rays(&s, 300, 14), s.name());
-    }
+    check_specs_on_test_scenes(SPECS, 300, 13);
 }
 
 #[test]
@@ -131,14 +114,6 @@ fn stats_levels_and_sub_grids() {
         fullest(&deep),
         fullest(&flat)
     );
-}
-
-fn build_err(spec: &str, scene: &Arc<Scene>) -> String {
-    let s: AccelSpec = spec.parse().unwrap();
-    match accel_core::spec::build_spec(&s, scene.clone()) {
-        Ok(_) => panic!("{spec} should be refused"),
-        Err(e) => e.to_string(),
-    }
 }
 
 #[test]

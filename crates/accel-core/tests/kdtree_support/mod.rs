@@ -657,3 +657,37 @@ pub fn lattice_rays() -> Vec<Ray> {
     }
     v
 }
+
+/// A procedural scene by spec (panics with the spec on error).
+pub fn procedural(spec: &str) -> Arc<Scene> {
+    Arc::new(accel_core::procedural::generate(spec).unwrap_or_else(|e| panic!("{spec}: {e}")))
+}
+
+/// [`check_specs`] for every spec on the procedural generators and the helper scenes, with `n`
+/// rays per scene from seeds `seed` (procedural) and `seed + 1` (helper scenes).
+pub fn check_specs_on_test_scenes(specs: &[&str], n: usize, seed: u64) {
+    for spec in [
+        "soup:n=1500,seed=3",
+        "sphere:tris=2000",
+        "stadium:ratio=100,tris=1500",
+        "rooms:nx=2,ny=2,levels=1",
+    ] {
+        let s = procedural(spec);
+        check_specs(&s, specs, &rays(&s, n, seed), spec);
+    }
+    for s in [box_room(), quad_grid(), soup(400, seed)] {
+        check_specs(&s, specs, &rays(&s, n, seed + 1), s.name());
+    }
+}
+
+/// The error text of a spec that must be refused (a parse error or a build error).
+pub fn build_err(spec: &str, scene: &Arc<Scene>) -> String {
+    let s: accel_core::AccelSpec = match spec.parse() {
+        Ok(s) => s,
+        Err(e) => return e.to_string(),
+    };
+    match accel_core::spec::build_spec(&s, scene.clone()) {
+        Ok(_) => panic!("{spec} should be refused"),
+        Err(e) => e.to_string(),
+    }
+}

@@ -4,7 +4,7 @@ use crate::accel::{Accel, Build, BuildError, BuildStats, Counters};
 use crate::geom::{Hit, Ray};
 use crate::kernel::{Kernel, KernelKind};
 use crate::scene::Scene;
-use crate::spec::{parse_choice, ParamSet};
+use crate::spec::ParamSet;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::marker::PhantomData;
@@ -21,15 +21,7 @@ impl ParamSet for BruteForceParams {
     const KEYS: &'static [(&'static str, &'static str)] = &[("kernel", "mt|watertight")];
     fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         match key {
-            "kernel" => {
-                self.kernel = parse_choice(
-                    value,
-                    &[
-                        ("mt", KernelKind::MollerTrumbore),
-                        ("watertight", KernelKind::Watertight),
-                    ],
-                )?
-            }
+            "kernel" => self.kernel = crate::spec::parse_kernel(value)?,
             _ => unreachable!("key checked against KEYS"),
         }
         Ok(())

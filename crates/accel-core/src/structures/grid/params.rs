@@ -3,7 +3,7 @@
 
 use crate::accel::DEFAULT_MEM_LIMIT_MIB;
 use crate::kernel::KernelKind;
-use crate::spec::{parse_choice, parse_value, ParamSet};
+use crate::spec::{parse_bool, parse_kernel, parse_mem_limit, parse_value, ParamSet};
 use serde::{Deserialize, Serialize};
 
 /// Largest resolution accepted on one axis (`res=`, or computed from a density).
@@ -46,11 +46,6 @@ impl Default for GridParams {
     }
 }
 
-/// `true|false`.
-pub(crate) fn parse_flag(v: &str) -> Result<bool, String> {
-    parse_choice(v, &[("true", true), ("false", false)])
-}
-
 /// A density: a finite number > 0 and ≤ 1e4.
 pub(crate) fn parse_density(v: &str) -> Result<f64, String> {
     const WHAT: &str = "number in (0, 10000] (cells per triangle)";
@@ -60,26 +55,6 @@ pub(crate) fn parse_density(v: &str) -> Result<f64, String> {
     } else {
         Err(format!("expected {WHAT}"))
     }
-}
-
-/// A kernel name.
-pub(crate) fn parse_kernel(v: &str) -> Result<KernelKind, String> {
-    parse_choice(
-        v,
-        &[
-            ("mt", KernelKind::MollerTrumbore),
-            ("watertight", KernelKind::Watertight),
-        ],
-    )
-}
-
-/// A memory budget in MiB (integer ≥ 1).
-pub(crate) fn parse_mem_limit(v: &str) -> Result<u64, String> {
-    let m: u64 = parse_value(v, "integer >= 1 (MiB)")?;
-    if m == 0 {
-        return Err("expected integer >= 1 (MiB)".into());
-    }
-    Ok(m)
 }
 
 /// `NXxNYxNZ`, each in `1..=MAX_RES_AXIS`.
@@ -124,9 +99,9 @@ impl ParamSet for GridParams {
         match key {
             "density" => self.density = parse_density(v)?,
             "res" => self.res = Some(parse_res(v)?),
-            "exact_overlap" => self.exact_overlap = parse_flag(v)?,
-            "copy" => self.copy = parse_flag(v)?,
-            "mailbox" => self.mailbox = parse_flag(v)?,
+            "exact_overlap" => self.exact_overlap = parse_bool(v)?,
+            "copy" => self.copy = parse_bool(v)?,
+            "mailbox" => self.mailbox = parse_bool(v)?,
             "kernel" => self.kernel = parse_kernel(v)?,
             "mem_limit" => self.mem_limit = parse_mem_limit(v)?,
             _ => unreachable!("key checked against KEYS"),

@@ -377,15 +377,7 @@ impl ParamSet for KdParams {
                 )?
             }
             "mailbox" => self.mailbox = parse_bool(v)?,
-            "kernel" => {
-                self.kernel = parse_choice(
-                    v,
-                    &[
-                        ("mt", KernelKind::MollerTrumbore),
-                        ("watertight", KernelKind::Watertight),
-                    ],
-                )?
-            }
+            "kernel" => self.kernel = crate::spec::parse_kernel(v)?,
             _ => unreachable!("key checked against KEYS"),
         }
         Ok(())

@@ -17,15 +17,13 @@ use crate::accel::{
 use crate::geom::{Aabb, Hit, Ray};
 use crate::kernel::{Kernel, KernelKind};
 use crate::scene::Scene;
-use crate::spec::{parse_value, ParamSet};
+use crate::spec::{parse_bool, parse_kernel, parse_mem_limit, parse_value, ParamSet};
 use crate::structures::grid::build::{
     bytes_per_candidate, candidate_count, check_cell_count, fat_eps, fill, push_level, resolution,
     Filled,
 };
 use crate::structures::grid::data::{GridData, Level, NONE};
-use crate::structures::grid::params::{
-    parse_density, parse_flag, parse_kernel, parse_mem_limit, MAX_RES_AXIS,
-};
+use crate::structures::grid::params::{parse_density, MAX_RES_AXIS};
 use crate::structures::grid::{check_kernel, root_box, traverse, triangle_store};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -125,9 +123,9 @@ impl ParamSet for RGridParams {
                 }
                 self.max_depth = d;
             }
-            "exact_overlap" => self.exact_overlap = parse_flag(v)?,
-            "copy" => self.copy = parse_flag(v)?,
-            "mailbox" => self.mailbox = parse_flag(v)?,
+            "exact_overlap" => self.exact_overlap = parse_bool(v)?,
+            "copy" => self.copy = parse_bool(v)?,
+            "mailbox" => self.mailbox = parse_bool(v)?,
             "kernel" => self.kernel = parse_kernel(v)?,
             "mem_limit" => self.mem_limit = parse_mem_limit(v)?,
             _ => unreachable!("key checked against KEYS"),
