@@ -215,7 +215,7 @@ pub enum NodeView {
     },
 }
 
-/// A node array the traversal can read: one trait, #[inline] accessors, so both layouts share
+/// A node array the traversal can read: one trait, `#[inline]` accessors, so both layouts share
 /// the traversal code (monomorphised per layout).
 pub trait KdLayout: Send + Sync + Sized + 'static {
     /// Name used in parameters (`layout=...`).
