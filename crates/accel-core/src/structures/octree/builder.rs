@@ -31,34 +31,140 @@
 use super::node::{child_cell, mid_planes, OctNode};
 use super::params::{OctreeParams, Placement, MAX_NODE_REFS};
 use crate::accel::{check_budget, BuildError};
-use crate::conservative::tri_overlaps_box;
+
+use crate::conservative::OVERLAP_WIDEN;
 use crate::geom::Aabb;
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 /// Bytes per reference: the triangle id (triangles are read from the id-indexed copy: a copy in
 /// reference order, as the kd-tree keeps, was measured 1.8× slower on conference, whose 12
 /// references per triangle make such a copy 143 MB).
 pub(crate) const REF_BYTES: usize = 4;
 
-/// Whether triangle `tri` with bounds `tb` may touch the closed cell `cell`: its bounds must meet
-/// the cell; bounds inside the cell or a vertex in the cell mean yes; otherwise [`tri_overlaps_box`] decides. Never
-/// `false` for a triangle that touches the cell (both shortcuts are exact).
-#[inline]
-pub(crate) fn overlaps(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> bool {
+/// Whether triangle `tri` with bounds `tb` may touch the closed cell `cell`, by exact shortcuts:
+/// `Some(false)` when the bounds miss the cell, `Some(true)` when the bounds lie inside it or a
+/// vertex lies in it, `None` when the separating-axis test ([`TriSat::overlaps`]) must decide.
+#[inline(always)]
+fn quick_overlap(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> Option<bool> {
     if tb.min.cmpgt(cell.max).any() || tb.max.cmplt(cell.min).any() {
-        return false;
+        return Some(false);
     }
     if tb.min.cmpge(cell.min).all() && tb.max.cmple(cell.max).all() {
-        return true;
+        return Some(true);
     }
     // A vertex in the closed cell: touching (exact comparisons).
     if tri
         .iter()
         .any(|v| v.cmpge(cell.min).all() && v.cmple(cell.max).all())
     {
-        return true;
+        return Some(true);
     }
-    tri_overlaps_box(tri, cell)
+    None
+}
+
+/// A triangle prepared for repeated separating-axis tests against boxes (the children of a
+/// node): the 13 axes of [`tri_overlaps_box`](crate::conservative::tri_overlaps_box) computed once, from the f64 vertices.
+///
+/// The SAT is valid for any axis, so computing the axes once from the absolute coordinates
+/// (rather than from the coordinates relative to each box centre, as [`tri_overlaps_box`](crate::conservative::tri_overlaps_box) does)
+/// only changes which directions are tried; the per-box arithmetic (vertices relative to the
+/// centre, projections, widening by [`crate::conservative::OVERLAP_WIDEN`], slack
+/// `1e-14·mag²·(1 + |axis|∞/mag)`) is that of [`tri_overlaps_box`](crate::conservative::tri_overlaps_box), whose error argument
+/// therefore applies unchanged. The nine edge × unit-axis products are evaluated on their two
+/// non-zero components (the zero component contributes an exact `±0`).
+pub(crate) struct TriSat {
+    v: [DVec3; 3],
+    e: [DVec3; 3],
+    n: DVec3,
+    n_max: f64,
+}
+
+impl TriSat {
+    /// Prepare `tri`.
+    #[inline]
+    pub(crate) fn new(tri: &[Vec3; 3]) -> Self {
+        let v = [tri[0].as_dvec3(), tri[1].as_dvec3(), tri[2].as_dvec3()];
+        let e = [v[1] - v[0], v[2] - v[1], v[0] - v[2]];
+        let n = e[0].cross(e[1]);
+        TriSat {
+            v,
+            e,
+            n,
+            n_max: n.abs().max_element(),
+        }
+    }
+
+    /// Whether the triangle may touch the closed box `b` (conservative, see the type docs).
+    #[inline]
+    pub(crate) fn overlaps(&self, b: &Aabb) -> bool {
+        let bmin = b.min.as_dvec3();
+        let bmax = b.max.as_dvec3();
+        let center = (bmin + bmax) * 0.5;
+        let scale = (bmax - bmin).max_element().max(center.abs().max_element());
+        let half = (bmax - bmin) * 0.5 + DVec3::splat(scale * OVERLAP_WIDEN);
+        let v = [self.v[0] - center, self.v[1] - center, self.v[2] - center];
+        let mag = v
+            .iter()
+            .fold(0.0f64, |m, p| m.max(p.abs().max_element()))
+            .max(half.max_element());
+        let eps = mag * mag * 1e-14;
+        let inv_mag = 1.0 / mag.max(f64::MIN_POSITIVE);
+        // The three box normals.
+        for a in 0..3 {
+            let lo = v[0][a].min(v[1][a]).min(v[2][a]);
+            let hi = v[0][a].max(v[1][a]).max(v[2][a]);
+            if lo > half[a] || hi < -half[a] {
+                return false;
+            }
+        }
+        // Separated on an axis with projections p, radius r and |axis|∞ = amax.
+        let sep = |p0: f64, p1: f64, p2: f64, r: f64, amax: f64| -> bool {
+            let slack = eps * (1.0 + amax * inv_mag);
+            p0.min(p1).min(p2) > r + slack || p0.max(p1).max(p2) < -r - slack
+        };
+        // The triangle's normal (a zero normal separates nothing: every projection is 0).
+        let n = self.n;
+        let r = half.x * n.x.abs() + half.y * n.y.abs() + half.z * n.z.abs();
+        if sep(v[0].dot(n), v[1].dot(n), v[2].dot(n), r, self.n_max) {
+            return false;
+        }
+        // The nine edge × box-axis cross products: e × x = (0, e.z, −e.y),
+        // e × y = (−e.z, 0, e.x), e × z = (e.y, −e.x, 0).
+        for e in &self.e {
+            let (ax, ay, az) = (e.x.abs(), e.y.abs(), e.z.abs());
+            let px = |p: &DVec3| p.y * e.z - p.z * e.y;
+            if sep(
+                px(&v[0]),
+                px(&v[1]),
+                px(&v[2]),
+                half.y * az + half.z * ay,
+                ay.max(az),
+            ) {
+                return false;
+            }
+            let py = |p: &DVec3| p.z * e.x - p.x * e.z;
+            if sep(
+                py(&v[0]),
+                py(&v[1]),
+                py(&v[2]),
+                half.x * az + half.z * ax,
+                ax.max(az),
+            ) {
+                return false;
+            }
+            let pz = |p: &DVec3| p.x * e.y - p.y * e.x;
+            if sep(
+                pz(&v[0]),
+                pz(&v[1]),
+                pz(&v[2]),
+                half.x * ay + half.y * ax,
+                ax.max(ay),
+            ) {
+                return false;
+            }
+        }
+        true
+    }
 }
 
 /// `b` enlarged by `fat` on every side.
@@ -70,7 +176,10 @@ pub(crate) fn fatten(b: &Aabb, fat: f32) -> Aabb {
 pub use crate::conservative::fat_width;
 
 /// For a triangle, the bit set of the node's children (slots 0..8) whose fat cell (enlarged by
-/// `fat`) it overlaps.
+/// `fat`) it may touch: candidates from the bounds against the mid-plane slabs, then per child
+/// the exact shortcuts of [`quick_overlap`] and, only when they do not decide, the SAT with the
+/// triangle's axes prepared once for all children ([`TriSat`]). Never misses a child whose fat
+/// cell the triangle touches.
 #[inline]
 pub(crate) fn child_slots(
     tri: &[Vec3; 3],
@@ -97,11 +206,17 @@ pub(crate) fn child_slots(
         }
     }
     let mut out = 0u8;
+    let mut sat: Option<TriSat> = None;
     let mut bits = cand;
     while bits != 0 {
         let s = bits.trailing_zeros() as u8;
         bits &= bits - 1;
-        if overlaps(tri, tb, &fatten(&child_cell(cell, mid, s), fat)) {
+        let fc = fatten(&child_cell(cell, mid, s), fat);
+        let hit = match quick_overlap(tri, tb, &fc) {
+            Some(r) => r,
+            None => sat.get_or_insert_with(|| TriSat::new(tri)).overlaps(&fc),
+        };
+        if hit {
             out |= 1 << s;
         }
     }
@@ -331,5 +446,52 @@ impl Builder<'_> {
             k += 1;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::conservative::tri_overlaps_box;
+    use rand::{Rng, SeedableRng};
+
+    /// The prepared SAT decides like [`tri_overlaps_box`] on random triangles and boxes of
+    /// every size relation (small boxes near large triangles and the reverse), and says yes for
+    /// boxes around a point of the triangle.
+    #[test]
+    fn prepared_sat_matches_shared_test() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut differ = 0;
+        let (mut yes, mut no) = (0, 0);
+        for i in 0..200_000 {
+            let s = [0.01f32, 0.3, 3.0][i % 3];
+            let mut p = || Vec3::new(rng.gen(), rng.gen(), rng.gen()) * 2.0 - Vec3::ONE;
+            let tri = [p() * s, p() * s, p() * s];
+            let c = p() * 0.5;
+            let h = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * [0.02f32, 0.2, 1.0][i / 3 % 3];
+            let b = Aabb::new(c - h, c + h);
+            let fast = TriSat::new(&tri).overlaps(&b);
+            let shared = tri_overlaps_box(&tri, &b);
+            if fast != shared {
+                differ += 1;
+            }
+            if shared {
+                yes += 1;
+            } else {
+                no += 1;
+            }
+            // A box around a point of the triangle is touched.
+            let (u, v): (f32, f32) = (rng.gen(), rng.gen());
+            let (u, v) = if u + v > 1.0 {
+                (1.0 - u, 1.0 - v)
+            } else {
+                (u, v)
+            };
+            let q = tri[0] + (tri[1] - tri[0]) * u + (tri[2] - tri[0]) * v;
+            let around = Aabb::new(q - h * 0.01, q + h * 0.01);
+            assert!(TriSat::new(&tri).overlaps(&around), "{tri:?} {around:?}");
+        }
+        assert!(yes > 10_000 && no > 10_000, "{yes} {no}");
+        assert_eq!(differ, 0);
     }
 }
