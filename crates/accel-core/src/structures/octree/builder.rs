@@ -62,6 +62,39 @@ fn quick_overlap(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> Option<bool> {
     None
 }
 
+/// `max` by one comparison, without `f64::max`'s NaN handling (the SAT's operands are finite:
+/// scenes reject non-finite coordinates).
+#[inline(always)]
+fn max2(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `min` by one comparison (see [`max2`]).
+#[inline(always)]
+fn min2(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Smallest of three (see [`max2`]).
+#[inline(always)]
+fn min3(a: f64, b: f64, c: f64) -> f64 {
+    min2(min2(a, b), c)
+}
+
+/// Largest of three (see [`max2`]).
+#[inline(always)]
+fn max3(a: f64, b: f64, c: f64) -> f64 {
+    max2(max2(a, b), c)
+}
+
 /// A triangle prepared for repeated separating-axis tests against boxes (the children of a
 /// node): the 13 axes of [`tri_overlaps_box`](crate::conservative::tri_overlaps_box) computed once, from the f64 vertices.
 ///
@@ -95,91 +128,97 @@ impl TriSat {
     }
 
     /// Whether the triangle may touch the closed box `b` (conservative, see the type docs).
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn overlaps(&self, b: &Aabb) -> bool {
+        self.overlaps_live(b, ALL_AXES).is_some()
+    }
+
+    /// The SAT against the closed box `b` testing only the edge axes in `live` (bit `3k + a`:
+    /// edge `k` × unit axis `a`; the box axes and the normal are always tested): `None` when an
+    /// axis separates, else the live axes for boxes inside `b`, without those on which `b`'s
+    /// projection lies strictly inside the triangle's (they cannot separate a box inside `b`).
+    /// Skipping an axis can only turn "separate" into "may touch", so the test stays
+    /// conservative whatever `live` is.
+    #[inline]
+    pub(crate) fn overlaps_live(&self, b: &Aabb, live: u16) -> Option<u16> {
         let bmin = b.min.as_dvec3();
         let bmax = b.max.as_dvec3();
         let center = (bmin + bmax) * 0.5;
         let scale = (bmax - bmin).max_element().max(center.abs().max_element());
         let half = (bmax - bmin) * 0.5 + DVec3::splat(scale * OVERLAP_WIDEN);
         let v = [self.v[0] - center, self.v[1] - center, self.v[2] - center];
-        let mag = v
-            .iter()
-            .fold(0.0f64, |m, p| m.max(p.abs().max_element()))
-            .max(half.max_element());
+        let mag = v.iter().fold(0.0f64, |m, p| max2(m, p.abs().max_element()));
+        let mag = max2(mag, half.max_element());
         let eps = mag * mag * 1e-14;
         let inv_mag = 1.0 / mag.max(f64::MIN_POSITIVE);
         // The three box normals.
         for a in 0..3 {
-            let lo = v[0][a].min(v[1][a]).min(v[2][a]);
-            let hi = v[0][a].max(v[1][a]).max(v[2][a]);
+            let lo = min3(v[0][a], v[1][a], v[2][a]);
+            let hi = max3(v[0][a], v[1][a], v[2][a]);
             if lo > half[a] || hi < -half[a] {
-                return false;
+                return None;
             }
         }
         // Separated on an axis with projections p, radius r and |axis|∞ = amax.
         let sep = |p0: f64, p1: f64, p2: f64, r: f64, amax: f64| -> bool {
             let slack = eps * (1.0 + amax * inv_mag);
-            p0.min(p1).min(p2) > r + slack || p0.max(p1).max(p2) < -r - slack
+            min3(p0, p1, p2) > r + slack || max3(p0, p1, p2) < -r - slack
         };
         // The triangle's normal (a zero normal separates nothing: every projection is 0).
         let n = self.n;
         let r = half.x * n.x.abs() + half.y * n.y.abs() + half.z * n.z.abs();
         if sep(v[0].dot(n), v[1].dot(n), v[2].dot(n), r, self.n_max) {
-            return false;
+            return None;
         }
         // The nine edge × box-axis cross products: e × x = (0, e.z, −e.y),
-        // e × y = (−e.z, 0, e.x), e × z = (e.y, −e.x, 0).
-        for e in &self.e {
+        // e × y = (−e.z, 0, e.x), e × z = (e.y, −e.x, 0); axis k·3 + a is edge k × unit a.
+        let mut out = live;
+        let mut axis = |k: usize, p0: f64, p1: f64, p2: f64, r: f64, amax: f64| -> bool {
+            if sep(p0, p1, p2, r, amax) {
+                return true;
+            }
+            // The box's projection strictly inside the triangle's: no box inside this one can
+            // be separated on this axis.
+            if min3(p0, p1, p2) < -r && max3(p0, p1, p2) > r {
+                out &= !(1 << k);
+            }
+            false
+        };
+        for (k, e) in self.e.iter().enumerate() {
             let (ax, ay, az) = (e.x.abs(), e.y.abs(), e.z.abs());
-            let px = |p: &DVec3| p.y * e.z - p.z * e.y;
-            if sep(
-                px(&v[0]),
-                px(&v[1]),
-                px(&v[2]),
-                half.y * az + half.z * ay,
-                ay.max(az),
-            ) {
-                return false;
+            if live & (1 << (3 * k)) != 0 {
+                let px = |p: &DVec3| p.y * e.z - p.z * e.y;
+                let r = half.y * az + half.z * ay;
+                if axis(3 * k, px(&v[0]), px(&v[1]), px(&v[2]), r, max2(ay, az)) {
+                    return None;
+                }
             }
-            let py = |p: &DVec3| p.z * e.x - p.x * e.z;
-            if sep(
-                py(&v[0]),
-                py(&v[1]),
-                py(&v[2]),
-                half.x * az + half.z * ax,
-                ax.max(az),
-            ) {
-                return false;
+            if live & (1 << (3 * k + 1)) != 0 {
+                let py = |p: &DVec3| p.z * e.x - p.x * e.z;
+                let r = half.x * az + half.z * ax;
+                if axis(3 * k + 1, py(&v[0]), py(&v[1]), py(&v[2]), r, max2(ax, az)) {
+                    return None;
+                }
             }
-            let pz = |p: &DVec3| p.x * e.y - p.y * e.x;
-            if sep(
-                pz(&v[0]),
-                pz(&v[1]),
-                pz(&v[2]),
-                half.x * ay + half.y * ax,
-                ax.max(ay),
-            ) {
-                return false;
+            if live & (1 << (3 * k + 2)) != 0 {
+                let pz = |p: &DVec3| p.x * e.y - p.y * e.x;
+                let r = half.x * ay + half.y * ax;
+                if axis(3 * k + 2, pz(&v[0]), pz(&v[1]), pz(&v[2]), r, max2(ax, ay)) {
+                    return None;
+                }
             }
         }
-        true
+        Some(out)
     }
 }
 
-/// `b` enlarged by `fat` on every side.
-#[inline]
-pub(crate) fn fatten(b: &Aabb, fat: f32) -> Aabb {
-    Aabb::new(b.min - Vec3::splat(fat), b.max + Vec3::splat(fat))
-}
-
-pub use crate::conservative::fat_width;
-
-/// For a triangle, the bit set of the node's children (slots 0..8) whose fat cell (enlarged by
-/// `fat`) it may touch: candidates from the bounds against the mid-plane slabs, then per child
-/// the exact shortcuts of [`quick_overlap`] and, only when they do not decide, the SAT with the
-/// triangle's axes prepared once for all children ([`TriSat`]). Never misses a child whose fat
-/// cell the triangle touches.
+/// For a triangle reaching a node with live edge axes `live` ([`TriSat::overlaps_live`]), the
+/// bit set of the node's children (slots 0..8) whose fat cell (enlarged by `fat`) it may touch,
+/// and in `child_live[s]` the live axes to pass to child `s`: candidates from the bounds against
+/// the mid-plane slabs, then per child the exact shortcuts of [`quick_overlap`] and, only when
+/// they do not decide, the SAT with the triangle's axes prepared once for all children
+/// ([`TriSat`]). Never misses a child whose fat cell the triangle touches.
+#[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) fn child_slots(
     tri: &[Vec3; 3],
@@ -188,6 +227,8 @@ pub(crate) fn child_slots(
     mid: &[f32; 3],
     mask_possible: u8,
     fat: f32,
+    live: u16,
+    child_live: &mut [u16; 8],
 ) -> u8 {
     // Candidate halves per axis from the bounds (exact, closed).
     let mut cand = mask_possible;
@@ -213,15 +254,27 @@ pub(crate) fn child_slots(
         bits &= bits - 1;
         let fc = fatten(&child_cell(cell, mid, s), fat);
         let hit = match quick_overlap(tri, tb, &fc) {
-            Some(r) => r,
-            None => sat.get_or_insert_with(|| TriSat::new(tri)).overlaps(&fc),
+            Some(true) => Some(live),
+            Some(false) => None,
+            None => sat
+                .get_or_insert_with(|| TriSat::new(tri))
+                .overlaps_live(&fc, live),
         };
-        if hit {
+        if let Some(l) = hit {
             out |= 1 << s;
+            child_live[s as usize] = l;
         }
     }
     out
 }
+
+/// `b` enlarged by `fat` on every side.
+#[inline]
+pub(crate) fn fatten(b: &Aabb, fat: f32) -> Aabb {
+    Aabb::new(b.min - Vec3::splat(fat), b.max + Vec3::splat(fat))
+}
+
+pub use crate::conservative::fat_width;
 
 /// The slots that exist for a node with these mid-planes (upper halves of unsplit axes do not).
 #[inline]
@@ -241,6 +294,54 @@ pub(crate) struct Built {
     pub ref_ids: Vec<u32>,
 }
 
+/// A triangle on its way down: its id and its live edge axes ([`TriSat::overlaps_live`]).
+pub(crate) type Pending = (u32, u16);
+
+/// Every edge axis live (the root).
+pub(crate) const ALL_AXES: u16 = 0x1ff;
+
+/// The triangles `ids` reaching a node with cell `cell` and mid-planes `mid`, distributed to the
+/// children's lists ([`child_slots`]; with `inner`, those touching more than one child are kept
+/// at the node and returned second). Shared by the build and `validate()`'s replay.
+pub(crate) fn split_lists(
+    tris: &[[Vec3; 3]],
+    bounds: &[Aabb],
+    cell: &Aabb,
+    mid: &[f32; 3],
+    fat: f32,
+    inner: bool,
+    ids: &[Pending],
+) -> ([Vec<Pending>; 8], Vec<u32>) {
+    let possible = possible_slots(mid);
+    let mut lists: [Vec<Pending>; 8] = Default::default();
+    let mut kept = Vec::new();
+    let mut child_live = [0u16; 8];
+    for &(id, live) in ids {
+        let i = id as usize;
+        let slots = child_slots(
+            &tris[i],
+            &bounds[i],
+            cell,
+            mid,
+            possible,
+            fat,
+            live,
+            &mut child_live,
+        );
+        if inner && slots.count_ones() > 1 {
+            kept.push(id);
+            continue;
+        }
+        let mut bits = slots;
+        while bits != 0 {
+            let s = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            lists[s].push((id, child_live[s]));
+        }
+    }
+    (lists, kept)
+}
+
 struct Builder<'a> {
     tris: &'a [[Vec3; 3]],
     bounds: Vec<Aabb>,
@@ -250,7 +351,8 @@ struct Builder<'a> {
     ref_ids: Vec<u32>,
     /// Bytes that do not depend on the tree (triangle copy by id).
     fixed_bytes: f64,
-    /// Ids held by the lists of the nodes on the current path (temporary memory).
+    /// 4-byte words held by the lists of the nodes on the current path (temporary memory; a
+    /// [`Pending`] is two).
     pending: usize,
 }
 
@@ -276,7 +378,7 @@ pub(crate) fn build(tris: &[[Vec3; 3]], root: Aabb, p: &OctreeParams) -> Result<
         fixed_bytes: tri_bytes + bounds_bytes,
         pending: 0,
     };
-    let ids: Vec<u32> = (0..n as u32).collect();
+    let ids: Vec<Pending> = (0..n as u32).map(|i| (i, ALL_AXES)).collect();
     b.node(0, root, ids, 0)?;
     Ok(Built {
         nodes: b.nodes,
@@ -291,7 +393,7 @@ impl Builder<'_> {
         &self,
         cell: &Aabb,
         mid: &[f32; 3],
-        lists: &[Vec<u32>; 8],
+        lists: &[Vec<Pending>; 8],
         kept: usize,
         n: usize,
     ) -> bool {
@@ -342,7 +444,7 @@ impl Builder<'_> {
         Ok(())
     }
 
-    fn leaf(&mut self, idx: usize, ids: &[u32]) -> Result<(), BuildError> {
+    fn leaf(&mut self, idx: usize, ids: &[Pending]) -> Result<(), BuildError> {
         if ids.len() > MAX_NODE_REFS {
             return Err(BuildError::BadParam {
                 key: "max_prims".into(),
@@ -354,7 +456,7 @@ impl Builder<'_> {
             });
         }
         self.nodes[idx] = OctNode::leaf(self.ref_ids.len() as u32, ids.len() as u32);
-        self.ref_ids.extend_from_slice(ids);
+        self.ref_ids.extend(ids.iter().map(|p| p.0));
         Ok(())
     }
 
@@ -362,7 +464,7 @@ impl Builder<'_> {
         &mut self,
         idx: usize,
         cell: Aabb,
-        ids: Vec<u32>,
+        ids: Vec<Pending>,
         depth: u32,
     ) -> Result<(), BuildError> {
         let mid = mid_planes(&cell);
@@ -372,31 +474,9 @@ impl Builder<'_> {
         {
             return self.leaf(idx, &ids);
         }
-        let possible = possible_slots(&mid);
-        let mut lists: [Vec<u32>; 8] = Default::default();
-        let mut kept = Vec::new();
         let inner = self.p.placement == Placement::Inner;
-        for &id in &ids {
-            let i = id as usize;
-            let slots = child_slots(
-                &self.tris[i],
-                &self.bounds[i],
-                &cell,
-                &mid,
-                possible,
-                self.fat,
-            );
-            if inner && slots.count_ones() > 1 {
-                kept.push(id);
-                continue;
-            }
-            let mut bits = slots;
-            while bits != 0 {
-                let s = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                lists[s].push(id);
-            }
-        }
+        let (lists, kept) =
+            split_lists(self.tris, &self.bounds, &cell, &mid, self.fat, inner, &ids);
         let nonempty = lists.iter().filter(|l| !l.is_empty()).count();
         let useless = if inner {
             nonempty == 0
@@ -433,7 +513,7 @@ impl Builder<'_> {
         );
         self.ref_ids.extend_from_slice(&kept);
         drop(ids);
-        self.pending += lists.iter().map(Vec::len).sum::<usize>();
+        self.pending += lists.iter().map(Vec::len).sum::<usize>() * 2;
         self.check(depth)?;
         let mut k = first;
         for (s, l) in lists.into_iter().enumerate() {
@@ -441,7 +521,7 @@ impl Builder<'_> {
                 continue;
             }
             let len = l.len();
-            self.pending -= len;
+            self.pending -= len * 2;
             self.node(k, child_cell(&cell, &mid, s as u8), l, depth + 1)?;
             k += 1;
         }

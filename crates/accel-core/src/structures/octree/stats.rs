@@ -1,6 +1,6 @@
 //! Octree statistics and the structural check `validate()`.
 
-use super::builder::{child_slots, possible_slots};
+use super::builder::{possible_slots, split_lists, Pending, ALL_AXES};
 use super::node::{child_cell, mid_planes, OctNode};
 use super::params::Placement;
 use super::Octree;
@@ -118,7 +118,7 @@ impl<K: Kernel> Octree<K> {
         let bounds: Vec<Aabb> = self.soup.iter().map(Aabb::from_points).collect();
         let mut cursor = 0usize;
         let mut visited = 0usize;
-        let ids: Vec<u32> = (0..self.soup.len() as u32).collect();
+        let ids: Vec<Pending> = (0..self.soup.len() as u32).map(|i| (i, ALL_AXES)).collect();
         self.check_node(0, self.root, ids, 0, &bounds, &mut cursor, &mut visited)?;
         if visited != self.nodes.len() {
             return Err(format!(
@@ -141,7 +141,7 @@ impl<K: Kernel> Octree<K> {
         &self,
         i: usize,
         cell: Aabb,
-        ids: Vec<u32>,
+        ids: Vec<Pending>,
         depth: u32,
         bounds: &[Aabb],
         cursor: &mut usize,
@@ -168,7 +168,7 @@ impl<K: Kernel> Octree<K> {
             return Err(format!("node {i}: references not strictly ascending"));
         }
         if n.is_leaf() {
-            if refs != ids.as_slice() {
+            if !refs.iter().copied().eq(ids.iter().map(|p| p.0)) {
                 return Err(format!(
                     "leaf {i}: holds {} references, {} triangles reached it",
                     refs.len(),
@@ -197,21 +197,7 @@ impl<K: Kernel> Octree<K> {
             ));
         }
         let inner = self.params.placement == Placement::Inner;
-        let mut lists: [Vec<u32>; 8] = Default::default();
-        let mut kept = Vec::new();
-        for &id in &ids {
-            let k = id as usize;
-            let slots = child_slots(&self.soup[k], &bounds[k], &cell, &mid, possible, self.fat);
-            if inner && slots.count_ones() > 1 {
-                kept.push(id);
-                continue;
-            }
-            for (s, l) in lists.iter_mut().enumerate() {
-                if slots & (1 << s) != 0 {
-                    l.push(id);
-                }
-            }
-        }
+        let (lists, kept) = split_lists(&self.soup, bounds, &cell, &mid, self.fat, inner, &ids);
         if refs != kept.as_slice() {
             return Err(format!(
                 "node {i}: keeps {} references, {} straddling triangles expected",
