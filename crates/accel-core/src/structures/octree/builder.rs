@@ -15,6 +15,19 @@
 //! few ulps outside the triangle (Möller–Trumbore's edge tests, or a ray parallel to an axis one
 //! ulp outside the box) still finds it in a visited cell.
 //!
+//! # Triangle-in-cell test
+//!
+//! Per triangle and node ([`child_slots`]): candidate children from the triangle's bounds
+//! against the mid-plane slabs; per candidate the exact shortcuts (bounds inside the fat child
+//! cell, or a vertex in it: yes); only then the f64 separating-axis test, with the triangle's
+//! axes computed once for all 8 children ([`TriSat`]). Each reference carries a 9-bit mask of
+//! live edge axes: an edge axis on which a cell's projection lies strictly inside the
+//! triangle's cannot separate any box inside that cell and is not tested below it. Skipping an
+//! axis can only turn "separate" into "may touch", so the test stays conservative. On
+//! conference the prepared axes made the build about 1.4× faster; the live mask (measured
+//! together with comparison-based min/max) changed no reference and at most a few per cent of
+//! the time. The SAT is still about 80 % of the build profile.
+//!
 //! # Stop rules
 //!
 //! A node becomes a leaf when it holds at most `max_prims` triangles, at `max_depth`, when no
@@ -43,7 +56,8 @@ pub(crate) const REF_BYTES: usize = 4;
 
 /// Whether triangle `tri` with bounds `tb` may touch the closed cell `cell`, by exact shortcuts:
 /// `Some(false)` when the bounds miss the cell, `Some(true)` when the bounds lie inside it or a
-/// vertex lies in it, `None` when the separating-axis test ([`TriSat::overlaps`]) must decide.
+/// vertex lies in it, `None` when the separating-axis test ([`TriSat::overlaps_live`]) must
+/// decide.
 #[inline(always)]
 fn quick_overlap(tri: &[Vec3; 3], tb: &Aabb, cell: &Aabb) -> Option<bool> {
     if tb.min.cmpgt(cell.max).any() || tb.max.cmplt(cell.min).any() {
@@ -96,13 +110,14 @@ fn max3(a: f64, b: f64, c: f64) -> f64 {
 }
 
 /// A triangle prepared for repeated separating-axis tests against boxes (the children of a
-/// node): the 13 axes of [`tri_overlaps_box`](crate::conservative::tri_overlaps_box) computed once, from the f64 vertices.
+/// node): the 13 axes of [`tri_overlaps_box`](crate::conservative::tri_overlaps_box) computed
+/// once, from the f64 vertices.
 ///
 /// The SAT is valid for any axis, so computing the axes once from the absolute coordinates
-/// (rather than from the coordinates relative to each box centre, as [`tri_overlaps_box`](crate::conservative::tri_overlaps_box) does)
+/// (rather than from the coordinates relative to each box centre, as `tri_overlaps_box` does)
 /// only changes which directions are tried; the per-box arithmetic (vertices relative to the
 /// centre, projections, widening by [`crate::conservative::OVERLAP_WIDEN`], slack
-/// `1e-14·mag²·(1 + |axis|∞/mag)`) is that of [`tri_overlaps_box`](crate::conservative::tri_overlaps_box), whose error argument
+/// `1e-14·mag²·(1 + |axis|∞/mag)`) is that of `tri_overlaps_box`, whose error argument
 /// therefore applies unchanged. The nine edge × unit-axis products are evaluated on their two
 /// non-zero components (the zero component contributes an exact `±0`).
 pub(crate) struct TriSat {
@@ -535,7 +550,7 @@ mod tests {
     use crate::conservative::tri_overlaps_box;
     use rand::{Rng, SeedableRng};
 
-    /// The prepared SAT decides like [`tri_overlaps_box`] on random triangles and boxes of
+    /// The prepared SAT decides like `tri_overlaps_box` on random triangles and boxes of
     /// every size relation (small boxes near large triangles and the reverse), and says yes for
     /// boxes around a point of the triangle.
     #[test]

@@ -13,7 +13,7 @@
 //!
 //! Cells are exact closed boxes (mid-planes are the f32 values the build used, see
 //! [`super::builder`]), and a triangle is stored in (leaves) or above (inner placement) every
-//! leaf whose closed cell it may touch (`builder::overlaps` never says no to a triangle
+//! leaf whose closed cell it may touch (`builder::child_slots` never says no to a triangle
 //! that touches). The exact hit point of a triangle lies in some such leaf cell `C`, so it is
 //! enough that the traversal visits `C` whenever the exact ray parameter `t*` of that point lies
 //! in the searched range. Primitive tests use the ray's own interval `[t_min, best]` and the
