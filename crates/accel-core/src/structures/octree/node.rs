@@ -59,12 +59,25 @@ impl OctNode {
         self.meta >> 8
     }
 
-    /// Index of the child in slot `s` (which must exist).
+    /// Index of the child in slot `s` (which must exist): the first child plus the number of
+    /// present slots below `s`, by table (the default target has no `popcnt` instruction, and
+    /// the bit-trick popcount was a visible part of the traversal profile).
     #[inline(always)]
     pub fn child_index(&self, s: u32) -> u32 {
-        self.child + (self.mask() & ((1 << s) - 1)).count_ones()
+        self.child + POP8[(self.mask() & ((1 << s) - 1)) as usize] as u32
     }
 }
+
+/// Population counts of the bytes.
+static POP8: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = (i as u32).count_ones() as u8;
+        i += 1;
+    }
+    t
+};
 
 /// The mid-planes of `cell`: `min·0.5 + max·0.5` per axis, NaN where it does not fall strictly
 /// inside `(min, max)` (that axis is not split).

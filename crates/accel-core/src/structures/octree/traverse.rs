@@ -60,6 +60,31 @@ use std::mem::MaybeUninit;
 /// Entries of the fixed traversal stack.
 const STACK: usize = 7 * MAX_DEPTH as usize + 8;
 
+/// `PERM[neg][mask]`: the child mask in ray order, bit `i` set when slot `i ^ neg` is in `mask`
+/// (XOR by `neg` permutes the bit positions); one load per node instead of three
+/// data-dependent swaps.
+static PERM: [[u8; 256]; 8] = {
+    let mut t = [[0u8; 256]; 8];
+    let mut neg = 0;
+    while neg < 8 {
+        let mut m = 0;
+        while m < 256 {
+            let mut out = 0u32;
+            let mut i = 0;
+            while i < 8 {
+                if m >> (i ^ neg) & 1 != 0 {
+                    out |= 1 << i;
+                }
+                i += 1;
+            }
+            t[neg][m] = out as u8;
+            m += 1;
+        }
+        neg += 1;
+    }
+    t
+};
+
 /// Per-ray data.
 struct Ctx<P> {
     pre: P,
@@ -211,18 +236,8 @@ impl<K: Kernel> Octree<K> {
                 lo[a][1] = t_enter;
             }
         }
-        // The child mask in ray order: bit i set when slot i ^ neg exists (XOR permutes the bit
-        // positions: swap bits, pairs, nibbles).
-        let mut pm = n.mask();
-        if c.neg & 1 != 0 {
-            pm = (pm & 0x55) << 1 | (pm & 0xaa) >> 1;
-        }
-        if c.neg & 2 != 0 {
-            pm = (pm & 0x33) << 2 | (pm & 0xcc) >> 2;
-        }
-        if c.neg & 4 != 0 {
-            pm = (pm & 0x0f) << 4 | (pm & 0xf0) >> 4;
-        }
+        // The child mask in ray order: bit i set when slot i ^ neg exists.
+        let mut pm = PERM[c.neg as usize][n.mask() as usize] as u32;
         // Far children first (highest i), so that the nearest is popped next.
         while pm != 0 {
             let i = 31 - pm.leading_zeros();
