@@ -109,6 +109,12 @@ fn max3(a: f64, b: f64, c: f64) -> f64 {
     max2(max2(a, b), c)
 }
 
+/// Largest component (see [`max2`]).
+#[inline(always)]
+fn vmax(v: DVec3) -> f64 {
+    max3(v.x, v.y, v.z)
+}
+
 /// A triangle prepared for repeated separating-axis tests against boxes (the children of a
 /// node): the 13 axes of [`tri_overlaps_box`](crate::conservative::tri_overlaps_box) computed
 /// once, from the f64 vertices.
@@ -159,13 +165,15 @@ impl TriSat {
         let bmin = b.min.as_dvec3();
         let bmax = b.max.as_dvec3();
         let center = (bmin + bmax) * 0.5;
-        let scale = (bmax - bmin).max_element().max(center.abs().max_element());
+        let scale = max2(vmax(bmax - bmin), vmax(center.abs()));
         let half = (bmax - bmin) * 0.5 + DVec3::splat(scale * OVERLAP_WIDEN);
         let v = [self.v[0] - center, self.v[1] - center, self.v[2] - center];
-        let mag = v.iter().fold(0.0f64, |m, p| max2(m, p.abs().max_element()));
-        let mag = max2(mag, half.max_element());
+        let mag = max2(
+            max3(vmax(v[0].abs()), vmax(v[1].abs()), vmax(v[2].abs())),
+            vmax(half),
+        );
         let eps = mag * mag * 1e-14;
-        let inv_mag = 1.0 / mag.max(f64::MIN_POSITIVE);
+        let inv_mag = 1.0 / max2(mag, f64::MIN_POSITIVE);
         // The three box normals.
         for a in 0..3 {
             let lo = min3(v[0][a], v[1][a], v[2][a]);
