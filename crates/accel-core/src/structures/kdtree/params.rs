@@ -230,7 +230,7 @@ impl KdParams {
     }
 }
 
-pub(crate) use crate::spec::parse_bool;
+use crate::spec::parse_bool;
 
 fn parse_pos_f32(v: &str, what: &str) -> Result<f32, String> {
     let x: f32 = parse_value(v, what)?;

@@ -134,7 +134,7 @@ enum Step {
     },
 }
 
-pub(crate) use crate::traversal::{Best, Mailbox};
+use crate::traversal::{Best, Mailbox};
 
 impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     #[inline(always)]

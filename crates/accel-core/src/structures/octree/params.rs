@@ -2,8 +2,7 @@
 
 use crate::accel::DEFAULT_MEM_LIMIT_MIB;
 use crate::kernel::KernelKind;
-use crate::spec::{parse_choice, parse_value, ParamSet};
-use crate::structures::kdtree::params::parse_bool;
+use crate::spec::{parse_bool, parse_kernel, parse_mem_limit, parse_value, ParamSet};
 use serde::{Deserialize, Serialize};
 
 /// The deepest octree the fixed traversal stack holds (root = depth 0).
@@ -12,25 +11,7 @@ pub const MAX_DEPTH: u32 = 32;
 /// The most references one node can hold (24 bits of the node's count field).
 pub const MAX_NODE_REFS: usize = (1 << 24) - 1;
 
-/// Where a triangle that overlaps several children is stored.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Placement {
-    /// Only leaves hold triangles; a triangle is referenced by every leaf it overlaps.
-    Leaves,
-    /// A triangle overlapping more than one child stays at the inner node, tested on the way down.
-    Inner,
-}
-
-impl Placement {
-    /// The name used in parameters.
-    pub fn name(self) -> &'static str {
-        match self {
-            Placement::Leaves => "leaves",
-            Placement::Inner => "inner",
-        }
-    }
-}
+pub use crate::structures::Placement;
 
 /// All octree parameters; every field is settable as `key=value` in a spec.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -106,29 +87,10 @@ impl ParamSet for OctreeParams {
                 }
                 self.ct = x;
             }
-            "placement" => {
-                self.placement = parse_choice(
-                    v,
-                    &[("leaves", Placement::Leaves), ("inner", Placement::Inner)],
-                )?
-            }
+            "placement" => self.placement = Placement::parse(v)?,
             "mailbox" => self.mailbox = parse_bool(v)?,
-            "kernel" => {
-                self.kernel = parse_choice(
-                    v,
-                    &[
-                        ("mt", KernelKind::MollerTrumbore),
-                        ("watertight", KernelKind::Watertight),
-                    ],
-                )?
-            }
-            "mem_limit" => {
-                let m: u64 = parse_value(v, "integer MiB >= 1")?;
-                if m == 0 {
-                    return Err("expected integer MiB >= 1".into());
-                }
-                self.mem_limit = m;
-            }
+            "kernel" => self.kernel = parse_kernel(v)?,
+            "mem_limit" => self.mem_limit = parse_mem_limit(v)?,
             _ => unreachable!("key checked against KEYS"),
         }
         Ok(())

@@ -54,7 +54,7 @@ use crate::accel::Counters;
 use crate::conservative::{margin, ray_slack, KAPPA};
 use crate::geom::{Hit, Ray};
 use crate::kernel::Kernel;
-use crate::structures::kdtree::traverse::{Best, Mailbox};
+use crate::traversal::{Best, Mailbox};
 use std::mem::MaybeUninit;
 
 /// Entries of the fixed traversal stack.
@@ -313,12 +313,7 @@ impl<K: Kernel> Octree<K> {
     ) -> Option<Hit> {
         let c = self.ctx(ray);
         let (tn, tf) = self.root_interval(&c)?;
-        let mut best = Best {
-            t: ray.t_max,
-            prim: u32::MAX,
-            u: 0.0,
-            v: 0.0,
-        };
+        let mut best = Best::none(ray.t_max);
         let mut mb = Mailbox::<MB>::new();
         let mut stack = Stack::new(Entry { node: 0, tn, tf });
         let mut sp = 1usize;

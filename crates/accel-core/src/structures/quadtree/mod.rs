@@ -26,7 +26,7 @@ use crate::geom::{Hit, Ray};
 use crate::planar::Planar;
 use crate::scene::Scene;
 use crate::spec::parse_bool;
-use crate::spec::{parse_choice, parse_value, ParamSet};
+use crate::spec::{parse_value, ParamSet};
 use crate::structures::bruteforce2d::require_planar;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -34,25 +34,7 @@ use std::sync::Arc;
 /// Deepest tree the traversal stack and f32 cell coordinates support (`max_depth` limit).
 pub const MAX_DEPTH: u32 = 32;
 
-/// Where segments live.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Placement {
-    /// Only in leaves, referenced by every leaf they touch.
-    Leaves,
-    /// At the deepest node whose cell contains them alone among its children ("straddlers stay").
-    Inner,
-}
-
-impl Placement {
-    /// The name used in parameters.
-    pub fn name(self) -> &'static str {
-        match self {
-            Placement::Leaves => "leaves",
-            Placement::Inner => "inner",
-        }
-    }
-}
+pub use crate::structures::Placement;
 
 /// Quadtree parameters; every field is settable as `key=value`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -110,12 +92,7 @@ impl ParamSet for QuadParams {
         match key {
             "max_prims" => self.max_prims = int(v, 1, 1 << 20)? as u32,
             "max_depth" => self.max_depth = int(v, 0, MAX_DEPTH as u64)? as u32,
-            "placement" => {
-                self.placement = parse_choice(
-                    v,
-                    &[("leaves", Placement::Leaves), ("inner", Placement::Inner)],
-                )?
-            }
+            "placement" => self.placement = Placement::parse(v)?,
             "mailbox" => self.mailbox = parse_bool(v)?,
             "mem_limit" => self.mem_limit = int(v, 1, 1 << 24)?,
             _ => unreachable!("key checked against KEYS"),
