@@ -8,7 +8,9 @@
 //! distance from the origin to the structure's box along an axis). The relative part covers the
 //! error of computed plane crossings (γ(3)·|t| ≈ 1.5 ulps, KAPPA ≈ 8 ulps); the absolute part
 //! covers the kernel's error in `t` (watertight: γ(7)·max|vertex − origin|/|d|∞ ≤ γ(7)·L/|d|∞), so
-//! a primitive whose *computed* `t` beats the current best cannot sit in a skipped cell. The
+//! a primitive whose *computed* `t` beats the current best cannot sit in a skipped cell (both
+//! kernels take `t` from the f64 plane equation, [`crate::kernel::plane_t`], whose error is far
+//! below that f32 bound except for grazing rays on extreme slivers). The
 //! kd-tree's module docs (`structures::kdtree::traverse`) give the argument in full; every other
 //! structure reuses these constants rather than inventing looser ones.
 //!

@@ -99,13 +99,44 @@ impl Kernel for MollerTrumbore {
         if v < 0.0 || u + v > 1.0 {
             return None;
         }
-        let t = e2.dot(q) * inv;
+        // The distance from the f64 plane equation, not `e2·q / det`: on slivers the f32 `det`
+        // and `q` cancel and can even flip the sign of t (see [`plane_t`]).
+        let t = plane_t(tri, p.org, p.dir)?;
         if t >= t_min && t <= t_max {
             Some((t, u, v))
         } else {
             None
         }
     }
+}
+
+/// The ray parameter of the intersection of the ray's line with the triangle's plane,
+/// `t = n·(v0 − o) / (n·d)` with `n = (v1 − v0) × (v2 − v0)`, evaluated in f64 and rounded once to
+/// f32; `None` when the ray is parallel to the plane (or the triangle degenerate) or `t` is not a
+/// finite f32.
+///
+/// Error bound. The f32 inputs are exact in f64 and their differences are exact unless their
+/// exponents differ by more than 29 (then relative error 2⁻⁵³). Each component of the computed
+/// `n` is within γ(2)·(|e1ⱼ e2ₖ| + |e1ₖ e2ⱼ|) ≤ 2γ(2)·|e1||e2| of the exact one (γ(n) in f64,
+/// ≈ n·2⁻⁵³), i.e. a relative error of about 2γ(2)/sin θ for a triangle with smallest angle θ;
+/// the two dot products and the division add γ(4). So the computed t satisfies
+/// `|t − t*| ≲ (2γ(2)/sin θ)·|v0 − o|/|n̂·d| + γ(4)·|t*|` before the final rounding to f32
+/// (half an ulp). For a 5 × 10⁻⁴ sliver (sin θ ≈ 2·10⁻⁵) at distance 4 that is ~10⁻¹⁰, where
+/// the same formula in f32 erred by ~10⁻², enough to give t ≈ +1e-4 for an exact t of −5e-4.
+/// The sign of t, and the comparison with `t_min`/`t_max` after rounding, are therefore right
+/// unless the exact hit lies within that bound of the interval's end.
+#[inline]
+pub fn plane_t(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<f32> {
+    let v0 = tri[0].as_dvec3();
+    let e1 = tri[1].as_dvec3() - v0;
+    let e2 = tri[2].as_dvec3() - v0;
+    let n = e1.cross(e2);
+    let den = n.dot(dir.as_dvec3());
+    if den == 0.0 || !den.is_finite() {
+        return None;
+    }
+    let t = (n.dot(v0 - org.as_dvec3()) / den) as f32;
+    t.is_finite().then_some(t)
 }
 
 /// Woop, Benthin & Wald 2013, "Watertight ray/triangle intersection": no ray passes between two
@@ -189,14 +220,10 @@ impl Kernel for Watertight {
         // The edge tests above are what makes the kernel watertight. The distance is taken from
         // the plane equation t = n·(v0 − o) / n·d rather than from the sheared z coordinates
         // (T / det of the paper): for long slivers seen at an angle far from the origin, the sheared
-        // sum cancels catastrophically (0.6 % error seen on the conference scene), while the plane
-        // form is exact whenever the triangle lies in an axis plane and within a few ulps otherwise.
-        let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
-        let den = n.dot(p.dir);
-        if den == 0.0 || !den.is_finite() {
-            return None;
-        }
-        let t = n.dot(a) / den;
+        // sum cancels catastrophically (0.6 % error seen on the conference scene). The plane
+        // equation is evaluated in f64 ([`plane_t`]): in f32 the normal of a thin sliver is only
+        // good to ~ε/sin θ and put hits behind the origin at t > 0 (issue #7's sliver soup).
+        let t = plane_t(tri, p.org, p.dir)?;
         if t >= t_min && t <= t_max {
             let rcp = 1.0 / det;
             Some((t, v * rcp, w * rcp))
@@ -315,6 +342,34 @@ mod tests {
             ((t as f64 - exact) / exact).abs() < 1e-6,
             "t = {t}, exact {exact}"
         );
+    }
+
+    #[test]
+    fn sliver_behind_the_origin_is_not_hit() {
+        // Issue #7: a secondary ray starting on its own 5-unit, 1e-4-wide sliver. The exact
+        // intersection of the ray's line with the triangle is at t = -5.38e-4 (behind the origin);
+        // the f32 plane equation gave t = +1.069e-4, a self-hit Embree robust does not report.
+        let h = |b: u32| f32::from_bits(b);
+        let tri = [
+            Vec3::new(h(0x410139f5), h(0x3f489818), h(0xc00fee0f)),
+            Vec3::new(h(0x40a15ff9), h(0xc04853ef), h(0xc03c425f)),
+            Vec3::new(h(0x40a16016), h(0xc04853e4), h(0xc03c4395)),
+        ];
+        let r = Ray::new(
+            Vec3::new(h(0x40d79a3e), h(0xbf716f28), h(0xc0237ef6)),
+            Vec3::new(h(0xbf69e555), h(0x3ec4bdf8), h(0xbe07c1f1)),
+            0.0,
+            f32::INFINITY,
+        );
+        for hit in both(&r, &tri) {
+            assert_eq!(hit, None, "self-hit on the ray's own sliver");
+        }
+        // The whole line hits it behind the origin, at the exact t to f32 precision.
+        let line = Ray { t_min: -1.0, ..r };
+        for hit in both(&line, &tri) {
+            let (t, _, _) = hit.expect("the line crosses the sliver");
+            assert!((t as f64 + 5.38e-4).abs() < 1e-6, "t = {t}");
+        }
     }
 
     #[test]

@@ -28,6 +28,14 @@
 //!   an ulp), and the traversed interval is `[t_min, t_max]` widened by it (a hit at `t_max` whose
 //!   exact point lies just past it is still found). The bound is for the watertight kernel;
 //!   Möller–Trumbore's error grows for grazing rays and is only covered in practice.
+//! - **Spatial slack of the kernel.** The watertight test decides inside/outside on sheared
+//!   coordinates rounded to f32, so an accepted ray may pass up to ~3 ulps of |vertex − origin|
+//!   beside the triangle, and its plane-equation `t` then lies on the far side of a plane the
+//!   triangle only touches. For a ray nearly parallel to that plane this is a large error in `t`
+//!   (δ/|d_a|), which no margin relative to |d|∞ covers. Every plane's slab is therefore widened by
+//!   `κ·L` in space (L as in the margin, κ = 2⁻²⁰ ≥ 3√3·2⁻²⁴): the traversal visits both children
+//!   whenever the ray passes within that distance of the plane, before the near/far decision
+//!   (found when the f64 plane-equation `t` made two triangles sharing a vertex tie exactly).
 //! - **Fat root.** Kernels accept hit points a few ulps outside a triangle (Möller–Trumbore's
 //!   edge tests), so a ray parallel to a face of the root box and an ulp outside it can hit a
 //!   wall lying in that face; no margin in `t` covers an error in space for a parallel ray. The
@@ -62,6 +70,9 @@ struct RayCtx<P> {
     t_max: f32,
     /// Absolute part of the margin: κ_abs·L/|d|∞.
     slack: f32,
+    /// Spatial half-width added to every plane's slab: κ·L, covering how far (in space) the
+    /// kernel's accepted hit point may lie off its triangle (see the module docs).
+    sfat: f32,
 }
 
 impl<P> RayCtx<P> {
@@ -89,7 +100,7 @@ impl<P> RayCtx<P> {
     fn step(&self, axis: usize, split: f32, left: u32, right: u32, tn: f32, tf: f32) -> Step {
         let a = axis.min(2);
         let (o, inv) = (self.org[a], self.inv[a]);
-        let d = plane_fuzz(split);
+        let d = plane_fuzz(split) + self.sfat;
         let t_lo = (split - d - o) * inv;
         let t_hi = (split + d - o) * inv;
         let (near, far, t_enter, t_exit) = if self.neg[a] {
@@ -162,6 +173,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             t_min: ray.t_min,
             t_max: ray.t_max,
             slack,
+            sfat: KAPPA * far,
         }
     }
 
