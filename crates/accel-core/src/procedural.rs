@@ -4,6 +4,7 @@
 //! |---|---|
 //! | `sphere` | closed, watertight UV sphere of any size (`tris=N` or `rings=R,segments=S`) |
 //! | `soup` | random triangle soup in the unit cube (`n`, `size`, `seed`) |
+//! | `slivers` | random long thin triangles (`n`, `box`, `len`, `width`, `seed`): ill-conditioned kernels, self-hits |
 //! | `stadium` | teapot in a stadium: a small dense seeded blob inside a huge sparse enclosure (`ratio`) |
 //! | `rooms` | a grid of rooms: axis-aligned walls with door openings, floors, ceilings, furniture boxes |
 //! | `segments2d` | 2-D: random segments in the unit square (extruded into walls, see [`crate::planar`]) |
@@ -99,6 +100,19 @@ static GENERATORS: &[Generator] = &[
             soup(
                 spec,
                 &SoupParams::from_pairs("soup", SoupParams::default(), pairs)
+                    .map_err(ProcError::Param)?,
+            )
+        },
+    },
+    Generator {
+        name: "slivers",
+        about: "random slivers: long thin triangles (ill-conditioned for kernels; self-hits of secondary rays)",
+        keys: SliversParams::KEYS,
+        example: "slivers:n=20000,box=20,len=5,width=1e-4,seed=1",
+        build: |spec, pairs| {
+            slivers(
+                spec,
+                &SliversParams::from_pairs("slivers", SliversParams::default(), pairs)
                     .map_err(ProcError::Param)?,
             )
         },
@@ -518,6 +532,95 @@ pub fn soup(spec: &str, p: &SoupParams) -> Result<Scene, ProcError> {
             let q = c + (unit(&mut rng) - DVec3::splat(0.5)) * p.size;
             m.vert(q.as_vec3())
         });
+        m.tri(v[0], v[1], v[2]);
+    }
+    m.into_scene(spec)
+}
+
+/// Parameters of `slivers`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SliversParams {
+    /// Number of triangles.
+    pub n: usize,
+    /// Edge length of the cube the centres are drawn from.
+    pub size: f64,
+    /// Length of each sliver.
+    pub len: f64,
+    /// Width of each sliver (its short edge).
+    pub width: f64,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for SliversParams {
+    fn default() -> Self {
+        SliversParams {
+            n: 20_000,
+            size: 20.0,
+            len: 5.0,
+            width: 1e-4,
+            seed: 1,
+        }
+    }
+}
+
+impl ParamSet for SliversParams {
+    const KEYS: &'static [(&'static str, &'static str)] = &[
+        ("n", "number of triangles >= 1 (default 20000)"),
+        (
+            "box",
+            "edge of the cube of centres, in (0, 1e6] (default 20)",
+        ),
+        ("len", "sliver length, in (0, 1e6] (default 5)"),
+        ("width", "sliver width, in (0, 1e6] (default 1e-4)"),
+        ("seed", "random seed, unsigned integer (default 1)"),
+    ];
+    fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
+        match key {
+            "n" => self.n = parse_count(value, 1, MAX_PROCEDURAL_TRIANGLES as u64)? as usize,
+            "box" => self.size = parse_pos(value, 1e6)?,
+            "len" => self.len = parse_pos(value, 1e6)?,
+            "width" => self.width = parse_pos(value, 1e6)?,
+            "seed" => self.seed = parse_value(value, "an unsigned integer")?,
+            _ => unreachable!("key checked against KEYS"),
+        }
+        Ok(())
+    }
+}
+
+/// `n` slivers: centre uniform in a cube of edge `box` around the origin, a random direction of
+/// length `len` through the centre, the third vertex `width` from one end, perpendicular to it.
+/// Secondary rays leaving such a triangle are the classic self-hit case (issue #7's repro).
+pub fn slivers(spec: &str, p: &SliversParams) -> Result<Scene, ProcError> {
+    check_size(spec, p.n)?;
+    let mut rng = Pcg64::seed_from_u64(p.seed);
+    let mut m = Mesh::default();
+    let unit_dir = |rng: &mut Pcg64| loop {
+        let v = DVec3::new(rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>()) * 2.0 - DVec3::ONE;
+        let l = v.length();
+        if l > 1e-3 && l <= 1.0 {
+            break v / l;
+        }
+    };
+    for _ in 0..p.n {
+        let c = (DVec3::new(rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>())
+            - DVec3::splat(0.5))
+            * p.size;
+        let d = unit_dir(&mut rng);
+        let e = loop {
+            let e = unit_dir(&mut rng);
+            let q = e - d * e.dot(d);
+            if q.length() > 1e-3 {
+                break q.normalize();
+            }
+        };
+        let a = c + d * (0.5 * p.len);
+        let b = c - d * (0.5 * p.len);
+        let v = [
+            m.vert(a.as_vec3()),
+            m.vert(b.as_vec3()),
+            m.vert((b + e * p.width).as_vec3()),
+        ];
         m.tri(v[0], v[1], v[2]);
     }
     m.into_scene(spec)

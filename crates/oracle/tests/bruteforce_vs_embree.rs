@@ -117,6 +117,10 @@ fn every_procedural_generator() {
             "soup" => "soup:n=1500,seed=3",
             "stadium" => "stadium:ratio=200",
             "rooms" => "rooms",
+            // Embree fast self-hits on slivers (its own documented weakness, issue #387), so the
+            // fast-mode bar of this test does not apply; slivers_vs_embree checks them against
+            // Embree robust.
+            "slivers" => continue,
             other => other,
         };
         let scene =
