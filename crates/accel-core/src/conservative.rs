@@ -39,17 +39,27 @@ pub const KAPPA_ABS: f32 = 1.0 / 2_097_152.0;
 /// Relative widening of boxes in [`tri_overlaps_box`] (2⁻³⁰ of the box's size and position).
 pub const OVERLAP_WIDEN: f64 = 1.0 / 1_073_741_824.0;
 
+/// L of the margin: the largest distance from the ray's origin to the box `bounds` along an axis.
+#[inline]
+pub fn ray_reach(ray: &Ray, bounds: &Aabb) -> f32 {
+    let o = ray.org;
+    (bounds.min - o)
+        .abs()
+        .max((bounds.max - o).abs())
+        .max_element()
+}
+
 /// The absolute part of the margin for `ray` over a structure with box `bounds`:
 /// `KAPPA_ABS·L/|d|∞` (`+inf` when that is not finite, which makes every decision conservative).
 #[inline]
 pub fn ray_slack(ray: &Ray, bounds: &Aabb) -> f32 {
-    let o = ray.org;
-    let far = (bounds.min - o)
-        .abs()
-        .max((bounds.max - o).abs())
-        .max_element();
-    let dmax = ray.dir.abs().max_element();
-    let s = KAPPA_ABS * far / dmax;
+    slack_for_reach(ray, ray_reach(ray, bounds))
+}
+
+/// [`ray_slack`] from an already computed [`ray_reach`].
+#[inline]
+pub fn slack_for_reach(ray: &Ray, reach: f32) -> f32 {
+    let s = KAPPA_ABS * reach / ray.dir.abs().max_element();
     if s.is_finite() {
         s
     } else {

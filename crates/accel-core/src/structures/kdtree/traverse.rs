@@ -152,15 +152,8 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     fn ray_ctx(&self, ray: &Ray) -> RayCtx<K::Pre> {
         let inv = ray.dir.recip();
         let o = ray.org;
-        let far = (self.root.min - o)
-            .abs()
-            .max((self.root.max - o).abs())
-            .max_element();
-        let dmax = ray.dir.abs().max_element();
-        let mut slack = KAPPA_ABS * far / dmax;
-        if !slack.is_finite() {
-            slack = f32::INFINITY;
-        }
+        let far = crate::conservative::ray_reach(ray, &self.root);
+        let slack = crate::conservative::slack_for_reach(ray, far);
         RayCtx {
             pre: K::prepare(ray),
             org: o.to_array(),

@@ -9,7 +9,7 @@
 //!
 //! # Fat cells
 //!
-//! A triangle goes to every child whose cell enlarged by `fat` ([`fat_width`]: κ·max|coord|,
+//! A triangle goes to every child whose cell enlarged by `fat` ([`crate::conservative::fat_width`]: κ·max|coord|,
 //! about 8 ulps of the largest coordinate) it may touch, and the traversal treats the root box
 //! and every mid-plane as enlarged by the same `fat`: a kernel that accepts a hit point lying a
 //! few ulps outside the triangle (Möller–Trumbore's edge tests, or a ray parallel to an axis one
@@ -297,8 +297,6 @@ pub(crate) fn fatten(b: &Aabb, fat: f32) -> Aabb {
     Aabb::new(b.min - Vec3::splat(fat), b.max + Vec3::splat(fat))
 }
 
-pub use crate::conservative::fat_width;
-
 /// The slots that exist for a node with these mid-planes (upper halves of unsplit axes do not).
 #[inline]
 pub(crate) fn possible_slots(mid: &[f32; 3]) -> u8 {
@@ -395,7 +393,7 @@ pub(crate) fn build(tris: &[[Vec3; 3]], root: Aabb, p: &OctreeParams) -> Result<
         tris,
         bounds: tris.iter().map(Aabb::from_points).collect(),
         p,
-        fat: fat_width(&root),
+        fat: crate::conservative::fat_width(&root),
         nodes: vec![OctNode::default()],
         ref_ids: Vec::new(),
         fixed_bytes: tri_bytes + bounds_bytes,

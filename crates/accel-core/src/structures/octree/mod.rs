@@ -35,7 +35,7 @@ pub struct Octree<K: Kernel> {
     pub(crate) ref_ids: Vec<u32>,
     pub(crate) soup: Vec<[Vec3; 3]>,
     pub(crate) root: Aabb,
-    /// Fat-cell half-width ([`builder::fat_width`]).
+    /// Fat-cell half-width ([`crate::conservative::fat_width`]).
     pub(crate) fat: f32,
     _k: PhantomData<K>,
 }
@@ -117,7 +117,7 @@ impl<K: Kernel> Build for Octree<K> {
             ref_ids: built.ref_ids,
             soup,
             root,
-            fat: builder::fat_width(&root),
+            fat: crate::conservative::fat_width(&root),
             _k: PhantomData,
         })
     }

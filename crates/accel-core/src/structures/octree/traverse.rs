@@ -170,8 +170,8 @@ impl<K: Kernel> Octree<K> {
     /// The widened interval clipped to the root box (with the margin), or None.
     #[inline(always)]
     fn root_interval(&self, c: &Ctx<K::Pre>) -> Option<(f32, f32)> {
-        let mut tn = c.t_min - margin(c.t_min, c.slack);
-        let mut tf = c.t_max + margin(c.t_max, c.slack);
+        let tn = c.t_min - margin(c.t_min, c.slack);
+        let tf = c.t_max + margin(c.t_max, c.slack);
         if self.nodes.is_empty() || tn.is_nan() || tf.is_nan() || tn > tf {
             return None;
         }
@@ -180,23 +180,7 @@ impl<K: Kernel> Octree<K> {
             (self.root.min - fat).to_array(),
             (self.root.max + fat).to_array(),
         );
-        for a in 0..3 {
-            let t0 = (lo[a] - c.org[a]) * c.inv[a];
-            let t1 = (hi[a] - c.org[a]) * c.inv[a];
-            if t0.is_nan() || t1.is_nan() {
-                continue;
-            }
-            tn = tn.max(t0.min(t1));
-            tf = tf.min(t0.max(t1));
-        }
-        let m = c.slack + KAPPA * tn.abs().max(tf.abs());
-        if tn <= tf {
-            Some((tn, tf))
-        } else if tn <= tf + m {
-            Some((tn, tn))
-        } else {
-            None
-        }
+        crate::conservative::clip_slabs(&c.org, &c.inv, &lo, &hi, tn, tf, c.slack)
     }
 
     /// Push the children of inner node `n` visited over `[tn, tf]` whose interval is non-empty

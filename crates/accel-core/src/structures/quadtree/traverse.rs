@@ -225,12 +225,7 @@ impl QuadTree {
                 self.push_children(&x, n, tn, tf, &mut stack, &mut sp);
             }
         }
-        (best.prim != u32::MAX).then_some(Hit {
-            t: best.t,
-            prim: best.prim,
-            u: best.u,
-            v: best.v,
-        })
+        best.hit()
     }
 
     /// Any hit in `[t_min, t_max]`.
