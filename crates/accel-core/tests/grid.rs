@@ -6,7 +6,7 @@ mod kdtree_support;
 
 use accel_core::rays::{generate as gen_rays, RayKind};
 use accel_core::structures::grid::{Grid, GridParams};
-use accel_core::{AccelSpec, Build, Ray, Scene, Vec3, Watertight};
+use accel_core::{Build, Ray, Scene, Vec3, Watertight};
 use kdtree_support::*;
 use std::sync::Arc;
 
@@ -172,7 +172,7 @@ fn stats_count_cells_and_references() {
 #[test]
 fn bad_parameters_are_clear_errors() {
     let s = soup(50, 1);
-    for (spec, want) in [
+    let cases: &[(&str, &str)] = &[
         ("grid:density=0", "density"),
         ("grid:density=-1", "density"),
         ("grid:density=NaN", "density"),
@@ -190,38 +190,22 @@ fn bad_parameters_are_clear_errors() {
         ("grid:res=2000x2000x1000", "mem_limit"),
         ("grid:res=512x512x512,mem_limit=64", "MiB"),
         ("grid:density=10000,mem_limit=1", "MiB"),
-    ] {
-        let e = build_err(spec, &s);
-        assert!(
-            e.contains(want),
-            "{spec}: error {e:?} should mention {want:?}"
-        );
-    }
+    ];
+    assert_refused(cases, &s);
 }
 
 #[test]
 fn registry_round_trip() {
     let s = soup(200, 2);
-    for spec in [
-        "grid:density=2",
-        "grid:res=3x4x5,mailbox=true",
-        "grid:kernel=mt,exact_overlap=false",
-    ] {
-        let a = build_named(spec, &s);
-        assert_eq!(a.name(), "grid");
-        let p = a.params();
-        let back: GridParams =
-            serde_json::from_value(p.clone()).unwrap_or_else(|e| panic!("{spec}: {e} in {p}"));
-        let parsed: AccelSpec = spec.parse().unwrap();
-        let want = <GridParams as accel_core::ParamSet>::from_pairs(
-            "grid",
-            GridParams::default(),
-            &parsed.params,
-        )
-        .unwrap();
-        assert_eq!(back, want, "{spec}");
-        a.validate().unwrap();
-    }
+    assert_params_round_trip::<GridParams>(
+        "grid",
+        &[
+            "grid:density=2",
+            "grid:res=3x4x5,mailbox=true",
+            "grid:kernel=mt,exact_overlap=false",
+        ],
+        &s,
+    );
     let p = build_named("grid:res=3x4x5", &s).params();
     assert_eq!(p["cells"], serde_json::json!([3, 4, 5]));
 }

@@ -569,14 +569,6 @@ fn slab_test_origin_on_upper_face_with_negative_zero() {
 fn parallel_ray_one_ulp_outside_the_root_box() {
     let scene = box_room();
     let b = scene.bounds();
-    let up = |x: f32| f32::from_bits(x.to_bits() + 1);
-    let down = |x: f32| {
-        if x == 0.0 {
-            -f32::from_bits(1)
-        } else {
-            f32::from_bits(x.to_bits() - 1)
-        }
-    };
     let mut rays = vec![Ray::new(
         Vec3::new(
             f32::from_bits(1),

@@ -7,7 +7,6 @@
 
 mod kdtree_support;
 
-use accel_core::procedural::generate;
 use accel_core::spec::build_spec;
 use accel_core::structures::octree::{Octree, OctreeParams, Placement};
 use accel_core::{
@@ -135,10 +134,6 @@ fn sweep(scene: &Arc<Scene>, rays: &[Ray], cfgs: &[(String, OctreeParams)], labe
     sweep_kernel::<Watertight>(scene, rays, cfgs, label);
 }
 
-fn procedural(spec: &str) -> Arc<Scene> {
-    Arc::new(generate(spec).unwrap_or_else(|e| panic!("{e}")))
-}
-
 #[test]
 fn procedural_soup() {
     let s = procedural("soup:n=1500,seed=3");
@@ -210,17 +205,6 @@ fn mesh_bunny_lowres() {
 
 // ---- Boundary cases on a scene whose cells are known: root box [0,2]^3, so the root's
 // mid-planes are 1 and the level-2 planes 0.5 and 1.5 on every axis.
-
-fn up(x: f32) -> f32 {
-    f32::from_bits(if x >= 0.0 {
-        x.to_bits() + 1
-    } else {
-        x.to_bits() - 1
-    })
-}
-fn down(x: f32) -> f32 {
-    -up(-x)
-}
 
 /// Walls of [0,2]^3, quads lying exactly in the mid-planes and level-2 cell faces, triangles one
 /// ulp on either side of the root mid-plane (hits just past a cell exit), small triangles at the

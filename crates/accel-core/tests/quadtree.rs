@@ -12,13 +12,9 @@ use accel_core::structures::bruteforce2d::{SegmentBruteForce, SegmentBruteForceP
 use accel_core::structures::kdtree::{CompactKdTree, KdParams};
 use accel_core::structures::quadtree::{Placement, QuadParams, QuadTree};
 use accel_core::{Accel, Build, BuildError, Counts, Hit, NoCounters, Ray, Scene, Vec3, Watertight};
-use kdtree_support::{brute, hits_equal, rng};
+use kdtree_support::{brute, hits_equal, procedural, rng};
 use rand::Rng;
 use std::sync::Arc;
-
-fn scene(spec: &str) -> Arc<Scene> {
-    Arc::new(generate(spec).unwrap_or_else(|e| panic!("{spec}: {e}")))
-}
 
 fn brute2d(s: &Arc<Scene>) -> SegmentBruteForce {
     SegmentBruteForce::build(s.clone(), &SegmentBruteForceParams::default()).unwrap()
@@ -181,7 +177,7 @@ fn adversarial(s: &Scene, n: usize, seed: u64) -> Vec<Ray> {
 /// Check a ray family (plus its bounded copies at the hits) on two scenes, every option.
 fn check_family(label: &str, family: impl Fn(&Scene) -> Vec<Ray>) {
     for spec in ["segments2d:n=300,seed=6", "floorplan2d:rooms=16,seed=3"] {
-        let s = scene(spec);
+        let s = procedural(spec);
         let bf = brute2d(&s);
         let mut rays = family(&s);
         let truth: Vec<_> = rays
@@ -309,7 +305,7 @@ fn every_option_on_every_generator_matches_brute_force() {
         "floorplan2d:rooms=10,clutter=0,seed=5",
         "cluster2d:n=300,ratio=200,seed=1",
     ] {
-        let s = scene(spec);
+        let s = procedural(spec);
         let bf = brute2d(&s);
         let rays = ray_mix(&s, &bf);
         let hits = rays
@@ -352,7 +348,7 @@ fn every_option_on_every_generator_matches_brute_force() {
 fn walls_on_cell_boundaries_and_rays_along_them() {
     // 4 x 4 rooms of width 4: the root is [0,16]^2 and every wall lies on a cell boundary of
     // levels 1 and 2 (x, y = 4, 8, 12), plus wall pieces exactly on the root's edges.
-    let s = scene("floorplan2d:rooms=16,clutter=0,seed=7");
+    let s = procedural("floorplan2d:rooms=16,clutter=0,seed=7");
     let bf = brute2d(&s);
     let mut rays = Vec::new();
     for x in [0.0f32, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0] {
@@ -421,7 +417,7 @@ fn hit_just_past_a_cell_exit() {
 
 #[test]
 fn out_of_plane_rays_respect_the_wall_height() {
-    let s = scene("segments2d:n=200,seed=8");
+    let s = procedural("segments2d:n=200,seed=8");
     let bf = brute2d(&s);
     let h = s.planar().unwrap().height();
     let mut r = rng(3);
@@ -478,7 +474,7 @@ fn three_d_structures_run_on_the_extrusion() {
         "floorplan2d:rooms=9",
         "cluster2d:n=200,ratio=50",
     ] {
-        let s = scene(spec);
+        let s = procedural(spec);
         let bf = brute2d(&s);
         let mut rays: Vec<Ray> = Vec::new();
         for kind in RayKind::ALL {
@@ -524,15 +520,16 @@ fn three_d_structures_run_on_the_extrusion() {
 
 #[test]
 fn parameter_and_scene_errors() {
-    let e = accel_core::spec::build_spec(&"quadtree".parse().unwrap(), scene("sphere:tris=100"))
-        .err()
-        .unwrap()
-        .to_string();
+    let e =
+        accel_core::spec::build_spec(&"quadtree".parse().unwrap(), procedural("sphere:tris=100"))
+            .err()
+            .unwrap()
+            .to_string();
     assert!(
         e.contains("needs a 2-D scene") && e.contains("segments2d") && e.contains("sphere"),
         "{e}"
     );
-    let s = scene("segments2d:n=50");
+    let s = procedural("segments2d:n=50");
     for (spec, key) in [
         ("quadtree:max_depth=33", "max_depth"),
         ("quadtree:max_prims=0", "max_prims"),
@@ -549,7 +546,7 @@ fn parameter_and_scene_errors() {
         assert!(e.contains(key), "{spec}: {e}");
     }
     // Over budget: refused with the figure.
-    let big = scene("segments2d:n=20000,size=2");
+    let big = procedural("segments2d:n=20000,size=2");
     let p = QuadParams {
         max_prims: 1,
         max_depth: 12,
@@ -577,7 +574,7 @@ fn parameter_and_scene_errors() {
 
 #[test]
 fn stats_and_structure() {
-    let s = scene("segments2d:n=2000,seed=1");
+    let s = procedural("segments2d:n=2000,seed=1");
     let leaves = quad(&s, QuadParams::default());
     let inner = quad(
         &s,
@@ -617,14 +614,14 @@ fn generators_are_deterministic_and_check_params() {
         "floorplan2d:rooms=20,seed=3",
         "cluster2d:n=400,ratio=30,seed=2",
     ] {
-        let (a, b) = (scene(spec), scene(spec));
+        let (a, b) = (procedural(spec), procedural(spec));
         assert_eq!(a.content_hash(), b.content_hash(), "{spec}");
         assert_eq!(
             a.planar().unwrap().segments(),
             b.planar().unwrap().segments()
         );
         assert_eq!(a.dims(), 2);
-        let other = scene(&spec.replace("seed=", "seed=1"));
+        let other = procedural(&spec.replace("seed=", "seed=1"));
         assert_ne!(
             a.content_hash(),
             other.content_hash(),
@@ -660,7 +657,7 @@ fn generators_are_deterministic_and_check_params() {
 
 #[test]
 fn ray_sets_lie_in_the_plane() {
-    let s = scene("floorplan2d:rooms=16,seed=1");
+    let s = procedural("floorplan2d:rooms=16,seed=1");
     let bf = brute2d(&s);
     for kind in RayKind::ALL {
         let set = rays::generate(kind, &s, 1000, 3, &bf).unwrap();

@@ -7,7 +7,7 @@ mod kdtree_support;
 
 use accel_core::rays::{generate as gen_rays, RayKind};
 use accel_core::structures::rgrid::{RGrid, RGridParams};
-use accel_core::{Accel, AccelSpec, Build, Watertight};
+use accel_core::{Accel, Build, Watertight};
 use kdtree_support::*;
 
 const SPECS: &[&str] = &[
@@ -119,7 +119,7 @@ fn stats_levels_and_sub_grids() {
 #[test]
 fn bad_parameters_are_clear_errors() {
     let s = soup(60, 1);
-    for (spec, want) in [
+    let cases: &[(&str, &str)] = &[
         ("rgrid:density=0", "density"),
         ("rgrid:density=-2", "density"),
         ("rgrid:density=nan", "density"),
@@ -133,34 +133,20 @@ fn bad_parameters_are_clear_errors() {
         ("rgrid:kernel=simd", "mt|watertight"),
         ("rgrid:res=4x4x4", "valid parameters"),
         ("rgrid:top_density=10000,mem_limit=1", "MiB"),
-    ] {
-        let e = build_err(spec, &s);
-        assert!(
-            e.contains(want),
-            "{spec}: error {e:?} should mention {want:?}"
-        );
-    }
+    ];
+    assert_refused(cases, &s);
 }
 
 #[test]
 fn registry_round_trip() {
     let s = soup(300, 2);
-    for spec in [
-        "rgrid:density=2",
-        "rgrid:max_prims=2,max_depth=4",
-        "rgrid:kernel=mt,mailbox=true",
-    ] {
-        let a = build_named(spec, &s);
-        assert_eq!(a.name(), "rgrid");
-        let back: RGridParams = serde_json::from_value(a.params()).unwrap();
-        let parsed: AccelSpec = spec.parse().unwrap();
-        let want = <RGridParams as accel_core::ParamSet>::from_pairs(
-            "rgrid",
-            RGridParams::default(),
-            &parsed.params,
-        )
-        .unwrap();
-        assert_eq!(back, want, "{spec}");
-        a.validate().unwrap();
-    }
+    assert_params_round_trip::<RGridParams>(
+        "rgrid",
+        &[
+            "rgrid:density=2",
+            "rgrid:max_prims=2,max_depth=4",
+            "rgrid:kernel=mt,mailbox=true",
+        ],
+        &s,
+    );
 }

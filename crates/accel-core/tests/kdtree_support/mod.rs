@@ -691,3 +691,51 @@ pub fn build_err(spec: &str, scene: &Arc<Scene>) -> String {
         Err(e) => e.to_string(),
     }
 }
+
+/// Every spec of `cases` is refused on `scene` with an error mentioning its expected text.
+pub fn assert_refused(cases: &[(&str, &str)], scene: &Arc<Scene>) {
+    for (spec, want) in cases {
+        let e = build_err(spec, scene);
+        assert!(
+            e.contains(want),
+            "{spec}: error {e:?} should mention {want:?}"
+        );
+    }
+}
+
+/// Build each spec through the registry and check that `params()` deserialises to the parameters
+/// the spec parses to (`P` from its defaults) and that the structure validates; returns the last
+/// structure's `params()`.
+pub fn assert_params_round_trip<P>(name: &str, specs: &[&str], scene: &Arc<Scene>)
+where
+    P: accel_core::ParamSet + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug,
+{
+    for spec in specs {
+        let parsed: accel_core::AccelSpec = spec.parse().unwrap();
+        let a = accel_core::spec::build_spec(&parsed, scene.clone())
+            .unwrap_or_else(|e| panic!("{spec}: {e}"));
+        assert_eq!(a.name(), name);
+        let p = a.params();
+        let back: P =
+            serde_json::from_value(p.clone()).unwrap_or_else(|e| panic!("{spec}: {e} in {p}"));
+        let want = P::from_pairs(name, P::default(), &parsed.params).unwrap();
+        assert_eq!(back, want, "{spec}");
+        a.validate().unwrap();
+    }
+}
+
+/// The next f32 above `x` (`+0.0` and `-0.0` both go to the smallest positive denormal).
+pub fn up(x: f32) -> f32 {
+    if x == 0.0 {
+        f32::from_bits(1)
+    } else if x > 0.0 {
+        f32::from_bits(x.to_bits() + 1)
+    } else {
+        f32::from_bits(x.to_bits() - 1)
+    }
+}
+
+/// The next f32 below `x` (`±0.0` go to the largest negative denormal).
+pub fn down(x: f32) -> f32 {
+    -up(-x)
+}
