@@ -5,6 +5,7 @@
 pub mod accel;
 pub mod catalog;
 pub mod conservative;
+pub mod exact;
 pub mod geom;
 pub mod kernel;
 pub mod obj;
@@ -16,6 +17,7 @@ pub mod rays2d;
 pub mod registry;
 pub mod scene;
 pub mod spec;
+pub mod stress;
 pub mod structures;
 pub(crate) mod traversal;
 pub mod ulp;

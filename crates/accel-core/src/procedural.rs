@@ -277,31 +277,31 @@ pub(crate) fn check_size(spec: &str, tris: usize) -> Result<(), ProcError> {
     Ok(())
 }
 
-/// Indexed triangle mesh under construction.
+/// Indexed triangle mesh under construction (shared with the stress generators).
 #[derive(Default)]
-struct Mesh {
-    p: Vec<Vec3>,
-    t: Vec<[u32; 3]>,
+pub(crate) struct Mesh {
+    pub(crate) p: Vec<Vec3>,
+    pub(crate) t: Vec<[u32; 3]>,
 }
 
 impl Mesh {
-    fn vert(&mut self, p: Vec3) -> u32 {
+    pub(crate) fn vert(&mut self, p: Vec3) -> u32 {
         self.p.push(p);
         (self.p.len() - 1) as u32
     }
 
-    fn tri(&mut self, a: u32, b: u32, c: u32) {
+    pub(crate) fn tri(&mut self, a: u32, b: u32, c: u32) {
         self.t.push([a, b, c]);
     }
 
     /// Two triangles `(a,b,c)`, `(a,c,d)`; counter-clockwise corners give the normal by the right-hand rule.
-    fn quad(&mut self, a: u32, b: u32, c: u32, d: u32) {
+    pub(crate) fn quad(&mut self, a: u32, b: u32, c: u32, d: u32) {
         self.tri(a, b, c);
         self.tri(a, c, d);
     }
 
     /// An axis-aligned box with 8 shared corners and 12 outward-facing triangles.
-    fn aa_box(&mut self, lo: Vec3, hi: Vec3) {
+    pub(crate) fn aa_box(&mut self, lo: Vec3, hi: Vec3) {
         let c = |i: usize, j: usize, k: usize| {
             Vec3::new([lo.x, hi.x][i], [lo.y, hi.y][j], [lo.z, hi.z][k])
         };
@@ -352,7 +352,7 @@ impl Mesh {
 
     /// A closed UV sphere: poles plus `rings - 1` rings of `segments` vertices; the radius may vary
     /// with direction. Outward orientation; no degenerate triangles (the poles are fans).
-    fn uv_sphere(
+    pub(crate) fn uv_sphere(
         &mut self,
         center: DVec3,
         rings: u32,
@@ -387,7 +387,7 @@ impl Mesh {
         }
     }
 
-    fn into_scene(self, name: &str) -> Result<Scene, ProcError> {
+    pub(crate) fn into_scene(self, name: &str) -> Result<Scene, ProcError> {
         Ok(Scene::new(name, self.p, self.t)?)
     }
 }

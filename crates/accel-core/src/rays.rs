@@ -301,7 +301,7 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn stream(seed: u64, tag: u64, index: u64) -> Pcg64 {
+pub(crate) fn stream(seed: u64, tag: u64, index: u64) -> Pcg64 {
     Pcg64::seed_from_u64(mix(mix(seed ^ tag.rotate_left(48)) ^ index))
 }
 
@@ -369,7 +369,7 @@ pub fn secondary_origin(scene: &Scene, ray: &Ray, hit: &Hit) -> Option<(Vec3, Ve
 }
 
 /// Cosine-weighted direction about unit normal `n`.
-fn cosine_hemisphere(n: DVec3, rng: &mut Pcg64) -> DVec3 {
+pub(crate) fn cosine_hemisphere(n: DVec3, rng: &mut Pcg64) -> DVec3 {
     let (r1, r2) = (rng.gen::<f64>(), rng.gen::<f64>());
     let phi = 2.0 * PI * r1;
     let r = r2.sqrt();

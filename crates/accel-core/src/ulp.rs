@@ -20,6 +20,25 @@ pub fn ulp_distance(a: f32, b: f32) -> u64 {
     (ordered_bits(a) - ordered_bits(b)).unsigned_abs()
 }
 
+/// The next f32 above `x` (`+0.0` and `-0.0` both go to the smallest positive denormal; NaN and
+/// `+inf` stay).
+pub fn next_up(x: f32) -> f32 {
+    if x.is_nan() || x == f32::INFINITY {
+        x
+    } else if x == 0.0 {
+        f32::from_bits(1)
+    } else if x > 0.0 {
+        f32::from_bits(x.to_bits() + 1)
+    } else {
+        f32::from_bits(x.to_bits() - 1)
+    }
+}
+
+/// The next f32 below `x` (`±0.0` go to the largest negative denormal; NaN and `-inf` stay).
+pub fn next_down(x: f32) -> f32 {
+    -next_up(-x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -35,6 +54,19 @@ mod tests {
         assert_eq!(ulp_distance(1.0, f32::NAN), u64::MAX);
         assert_eq!(ulp_distance(0.99999994, 1.0), 1);
         assert_eq!(ulp_distance(f32::MAX, f32::INFINITY), 1);
+    }
+
+    #[test]
+    fn neighbours() {
+        assert_eq!(next_up(1.0), f32::from_bits(1.0f32.to_bits() + 1));
+        assert_eq!(next_down(1.0), 0.99999994);
+        assert_eq!(next_up(-0.0), f32::from_bits(1));
+        assert!(next_down(0.0) < 0.0);
+        assert_eq!(next_up(f32::MAX), f32::INFINITY);
+        assert_eq!(next_up(f32::INFINITY), f32::INFINITY);
+        assert_eq!(next_down(f32::NEG_INFINITY), f32::NEG_INFINITY);
+        assert_eq!(next_up(-f32::MIN_POSITIVE), -f32::from_bits(0x007f_ffff));
+        assert!(next_up(f32::NAN).is_nan());
     }
 
     #[test]

@@ -724,18 +724,5 @@ where
     }
 }
 
-/// The next f32 above `x` (`+0.0` and `-0.0` both go to the smallest positive denormal).
-pub fn up(x: f32) -> f32 {
-    if x == 0.0 {
-        f32::from_bits(1)
-    } else if x > 0.0 {
-        f32::from_bits(x.to_bits() + 1)
-    } else {
-        f32::from_bits(x.to_bits() - 1)
-    }
-}
-
-/// The next f32 below `x` (`±0.0` go to the largest negative denormal).
-pub fn down(x: f32) -> f32 {
-    -up(-x)
-}
+/// The next f32 above / below `x` (shared with the library: [`accel_core::ulp`]).
+pub use accel_core::ulp::{next_down as down, next_up as up};
