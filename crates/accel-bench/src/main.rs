@@ -3,6 +3,7 @@
 mod report;
 mod results;
 mod run;
+mod stress;
 mod trace;
 mod validate;
 
@@ -32,6 +33,8 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// The default benchmark-and-validation run over the default scene set.
     Run(run::RunArgs),
+    /// The numerical stress suite: adversarial cases × every structure and kernel × Embree, judged by the exact reference.
+    Stress(stress::StressArgs),
     /// Draw SVG plots and a Markdown summary from a results file.
     Report(report::ReportArgs),
 }
@@ -60,6 +63,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Validate(a) => validate::main(&dir, a),
         Command::Run(a) => run::main(&dir, a),
+        Command::Stress(a) => stress::main(a),
         Command::Report(a) => {
             report::main(a)?;
             Ok(ExitCode::SUCCESS)

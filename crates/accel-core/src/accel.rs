@@ -139,6 +139,12 @@ pub trait Accel: Send + Sync {
     fn name(&self) -> String;
     /// The parameters it was built with, as JSON (round-trips into results files).
     fn params(&self) -> serde_json::Value;
+    /// Whether the batch facade ([`DynAccel`]) answers rays that are not
+    /// [traceable](Ray::is_traceable) itself (no hit) instead of passing them on. `true` for every
+    /// structure: traversals may then assume finite rays with a non-zero direction and an ordered
+    /// interval (the grid DDA, called directly, indexes out of range for a zero direction).
+    /// Embree sets it to `false` so its own answers are recorded as they are.
+    const GUARD_UNTRACEABLE: bool = true;
     /// Closest hit in `[ray.t_min, ray.t_max]`; ties in `t` go to the lowest primitive id.
     fn intersect<C: Counters>(&self, ray: &Ray, counters: &mut C) -> Option<Hit>;
     /// Whether any hit exists in `[ray.t_min, ray.t_max]`.
@@ -158,7 +164,9 @@ pub trait Build: Accel + Sized {
 }
 
 /// Object-safe batch facade over [`Accel`], so a CLI can pick a structure by name without a
-/// virtual call per ray.
+/// virtual call per ray. Rays that are not [traceable](Ray::is_traceable) get no hit here, before
+/// any traversal (unless [`Accel::GUARD_UNTRACEABLE`] is `false`): one definition of the answer
+/// to NaN/Inf input for every structure.
 pub trait DynAccel: Send + Sync {
     /// See [`Accel::name`].
     fn name(&self) -> String;
@@ -178,6 +186,12 @@ pub trait DynAccel: Send + Sync {
     fn validate(&self) -> Result<(), String>;
 }
 
+/// Whether `T` answers `ray` at all, or the facade's guard answers "no hit" for it.
+#[inline(always)]
+fn traced<T: Accel>(ray: &Ray) -> bool {
+    !T::GUARD_UNTRACEABLE || ray.is_traceable()
+}
+
 impl<T: Accel> DynAccel for T {
     fn name(&self) -> String {
         Accel::name(self)
@@ -192,7 +206,11 @@ impl<T: Accel> DynAccel for T {
             "intersect_batch: output length differs from ray count"
         );
         for (r, o) in rays.iter().zip(out) {
-            *o = self.intersect(r, &mut NoCounters);
+            *o = if traced::<T>(r) {
+                self.intersect(r, &mut NoCounters)
+            } else {
+                None
+            };
         }
     }
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
@@ -202,21 +220,25 @@ impl<T: Accel> DynAccel for T {
             "occluded_batch: output length differs from ray count"
         );
         for (r, o) in rays.iter().zip(out) {
-            *o = self.occluded(r, &mut NoCounters);
+            *o = traced::<T>(r) && self.occluded(r, &mut NoCounters);
         }
     }
     fn intersect_counted(&self, rays: &[Ray], out: &mut [Option<Hit>], counts: &mut [Counts]) {
         assert!(rays.len() == out.len() && rays.len() == counts.len());
         for ((r, o), c) in rays.iter().zip(out).zip(counts) {
             *c = Counts::default();
-            *o = self.intersect(r, c);
+            *o = if traced::<T>(r) {
+                self.intersect(r, c)
+            } else {
+                None
+            };
         }
     }
     fn occluded_counted(&self, rays: &[Ray], out: &mut [bool], counts: &mut [Counts]) {
         assert!(rays.len() == out.len() && rays.len() == counts.len());
         for ((r, o), c) in rays.iter().zip(out).zip(counts) {
             *c = Counts::default();
-            *o = self.occluded(r, c);
+            *o = traced::<T>(r) && self.occluded(r, c);
         }
     }
     fn stats(&self) -> BuildStats {

@@ -42,6 +42,22 @@ impl Ray {
             && self.t_min <= self.t_max
     }
 
+    /// Whether the ray can hit anything: finite origin and direction, a non-zero direction and
+    /// an ordered interval without NaN (`t_min = -inf` and `t_max = +inf` are legal).
+    ///
+    /// The harness's one answer for every other ray (NaN/Inf in the origin or direction, a zero
+    /// direction of either sign, NaN `t_min` or `t_max`, `t_min > t_max`) is **no hit**, in every
+    /// structure: the batch facade ([`crate::DynAccel`]) and brute force answer such rays
+    /// themselves, before any traversal, which is the exact reference's answer too. Embree's
+    /// answers to them are recorded as Embree gives them.
+    #[inline]
+    pub fn is_traceable(&self) -> bool {
+        self.org.is_finite()
+            && self.dir.is_finite()
+            && self.dir != Vec3::ZERO
+            && self.t_min <= self.t_max
+    }
+
     /// The ray as a replayable string of hex floats (bit-exact).
     pub fn to_hex(&self) -> String {
         let h = |x: f32| format!("{:#010x}", x.to_bits());

@@ -915,6 +915,9 @@ fn fill_lanes<const N: usize>(r: &mut abi::RayN<N>, rays: &[Ray]) {
 }
 
 impl Accel for EmbreeScene {
+    /// Embree's answers to NaN/Inf rays are recorded as Embree gives them.
+    const GUARD_UNTRACEABLE: bool = false;
+
     fn name(&self) -> String {
         if self.info.robust {
             "embree-robust"

@@ -70,7 +70,11 @@ impl<K: Kernel> Accel for BruteForce<K> {
         serde_json::json!({ "kernel": K::NAME })
     }
 
+    /// Untraceable rays ([`Ray::is_traceable`]) hit nothing, here too, not only in the facade.
     fn intersect<C: Counters>(&self, ray: &Ray, c: &mut C) -> Option<Hit> {
+        if !ray.is_traceable() {
+            return None;
+        }
         let pre = K::prepare(ray);
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
@@ -93,6 +97,9 @@ impl<K: Kernel> Accel for BruteForce<K> {
     }
 
     fn occluded<C: Counters>(&self, ray: &Ray, c: &mut C) -> bool {
+        if !ray.is_traceable() {
+            return false;
+        }
         let pre = K::prepare(ray);
         self.tris.iter().any(|tri| {
             c.prim();

@@ -1,0 +1,455 @@
+//! `accel-bench stress`: the numerical stress suite. Every case of [`accel_core::stress`] is
+//! traced by every structure (each kernel) and by Embree (fast and robust); each answer set is
+//! judged against the exact reference ([`accel_core::exact`]) and, for our structures, checked
+//! bit for bit against brute force with the same kernel.
+
+use crate::results;
+use crate::validate::{init_threads, parse_quality};
+use accel_core::accel::{par_intersect, par_occluded};
+use accel_core::exact::{any_figures, closest_figures, ErrorFigures, Exact};
+use accel_core::rays::QueryKind;
+use accel_core::stress::{StressCase, DEFAULT_SUITE};
+use accel_core::{AccelSpec, BuildError, DynAccel, Hit, KernelKind, Ray, SpecError};
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Arguments of `stress`.
+#[derive(Args, Debug)]
+pub struct StressArgs {
+    /// Cases `NAME[:key=value,...]` (repeatable; default: the whole suite, see `--list`).
+    #[arg(long = "case", num_args = 1.., value_name = "CASE")]
+    pub cases: Vec<String>,
+    /// Structure specs (default: every 3-D structure with kernel=mt and kernel=watertight, and
+    /// the 2-D structures, which the 3-D cases skip as not applicable).
+    #[arg(long, num_args = 1.., value_name = "SPEC")]
+    pub accel: Vec<String>,
+    /// Results file (written atomically after every case).
+    #[arg(long, default_value = "reports/stress.json")]
+    pub out: PathBuf,
+    /// Seed of every generator.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Leave Embree out (our structures and exact only).
+    #[arg(long)]
+    pub no_embree: bool,
+    /// List the generators and their keys, then exit.
+    #[arg(long)]
+    pub list: bool,
+    /// Threads for tracing (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Embree ISA to pin.
+    #[arg(long, default_value = "avx2")]
+    pub isa: String,
+    /// Embree build quality.
+    #[arg(long, default_value = "high", value_parser = ["low", "medium", "high"])]
+    pub quality: String,
+}
+
+/// The default tracers: each structure with a `kernel` key once per kernel, the others as they are.
+pub fn default_accels() -> Vec<String> {
+    let mut out = Vec::new();
+    for s in accel_core::spec::structures() {
+        if s.keys.iter().any(|(k, _)| *k == "kernel") {
+            out.extend(KernelKind::ALL.map(|k| format!("{}:kernel={}", s.name, k.name())));
+        } else {
+            out.push(s.name.to_string());
+        }
+    }
+    out
+}
+
+/// One stress case as described in the results file.
+#[derive(Serialize, Deserialize, Clone, Debug)]
+pub struct CaseRecord {
+    /// Canonical spec.
+    pub name: String,
+    /// What it tests.
+    pub about: String,
+    /// Triangles of the scene.
+    pub triangles: usize,
+    /// Content hash of the scene (hex).
+    pub scene_hash: String,
+    /// Number of rays.
+    pub rays: usize,
+    /// `closest` or `any`.
+    pub query: String,
+    /// Rays with an origin triangle (secondary rays).
+    pub secondary_rays: usize,
+    /// Rays the exact reference says hit.
+    pub exact_hits: usize,
+    /// Seconds the exact reference took.
+    pub exact_seconds: f64,
+}
+
+/// One (case × tracer) record.
+#[derive(Serialize, Deserialize, Clone, Debug)]
+pub struct StressRecord {
+    /// Case name.
+    pub case: String,
+    /// Tracer: a structure spec as given, or `embree` / `embree-robust`.
+    pub tracer: String,
+    /// Kernel of a structure (`mt`/`watertight`); none for Embree and structures without one.
+    pub kernel: Option<String>,
+    /// Why it was skipped (then there are no figures).
+    pub skipped: Option<String>,
+    /// Error figures against the exact reference.
+    pub figures: Option<ErrorFigures>,
+    /// Rays whose answer differs bit for bit (t bits, primitive) from brute force with the same
+    /// kernel; none for Embree and for brute force itself.
+    pub bruteforce_mismatches: Option<u64>,
+    /// The first such ray, as hex floats.
+    pub first_mismatch: Option<String>,
+    /// Build seconds.
+    pub build_seconds: f64,
+    /// Trace seconds (all threads).
+    pub trace_seconds: f64,
+}
+
+#[derive(Serialize)]
+struct StressReport {
+    schema_version: u32,
+    kind: &'static str,
+    complete: bool,
+    machine: results::Machine,
+    embree: Option<results::EmbreeInfo>,
+    config: serde_json::Value,
+    cases: Vec<CaseRecord>,
+    records: Vec<StressRecord>,
+}
+
+/// Answers of one tracer.
+#[derive(PartialEq)]
+enum Answers {
+    Closest(Vec<Option<Hit>>),
+    Any(Vec<bool>),
+}
+
+fn trace(accel: &dyn DynAccel, case: &StressCase) -> Answers {
+    match case.query {
+        QueryKind::Closest => Answers::Closest(par_intersect(accel, &case.rays)),
+        QueryKind::Any => Answers::Any(par_occluded(accel, &case.rays)),
+    }
+}
+
+fn figures(case: &StressCase, ours: &Answers, exact: &Answers) -> ErrorFigures {
+    match (ours, exact) {
+        (Answers::Closest(o), Answers::Closest(e)) => {
+            closest_figures(&case.scene, &case.rays, case.origins.as_deref(), o, e)
+        }
+        (Answers::Any(o), Answers::Any(e)) => any_figures(&case.rays, o, e),
+        _ => unreachable!("both answer sets come from the same case"),
+    }
+}
+
+/// Rays whose answers differ bit for bit (t bits and primitive; any-hit: the flag), and the first.
+fn mismatches(rays: &[Ray], a: &Answers, b: &Answers) -> (u64, Option<String>) {
+    let differs: Vec<usize> = match (a, b) {
+        (Answers::Closest(a), Answers::Closest(b)) => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .filter(|(_, (x, y))| {
+                x.map(|h| (h.t.to_bits(), h.prim)) != y.map(|h| (h.t.to_bits(), h.prim))
+            })
+            .map(|(i, _)| i)
+            .collect(),
+        (Answers::Any(a), Answers::Any(b)) => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .filter(|(_, (x, y))| x != y)
+            .map(|(i, _)| i)
+            .collect(),
+        _ => unreachable!("both answer sets come from the same case"),
+    };
+    (
+        differs.len() as u64,
+        differs
+            .first()
+            .map(|&i| format!("ray {i}: {}", rays[i].to_hex())),
+    )
+}
+
+/// The kernel a structure spec selects, when the structure has a `kernel` key.
+fn kernel_of(spec: &AccelSpec) -> Result<Option<KernelKind>> {
+    let info = accel_core::spec::find_structure(&spec.name)?;
+    if !info.keys.iter().any(|(k, _)| *k == "kernel") {
+        return Ok(None);
+    }
+    Ok(Some(
+        match spec.params.iter().find(|(k, _)| k == "kernel") {
+            Some((_, v)) => accel_core::spec::parse_kernel(v)
+                .map_err(|e| anyhow::anyhow!("{}: bad value {v:?} for kernel: {e}", spec.name))?,
+            None => KernelKind::default(),
+        },
+    ))
+}
+
+fn list() {
+    println!("stress cases (--case NAME[:key=value,...]):");
+    for g in accel_core::stress::generators() {
+        println!("  {:<14} {}", g.name, g.about);
+        for (k, d) in g.keys {
+            println!("      {k:<10} {d}");
+        }
+    }
+    println!("\ndefault suite: {}", DEFAULT_SUITE.join(" "));
+}
+
+/// Run `stress`.
+pub fn main(a: StressArgs) -> Result<ExitCode> {
+    if a.list {
+        list();
+        return Ok(ExitCode::SUCCESS);
+    }
+    init_threads(a.threads)?;
+    let quality = parse_quality(&a.quality)?;
+    let case_specs: Vec<String> = if a.cases.is_empty() {
+        DEFAULT_SUITE.iter().map(|s| s.to_string()).collect()
+    } else {
+        a.cases.clone()
+    };
+    let accel_texts = if a.accel.is_empty() {
+        default_accels()
+    } else {
+        a.accel.clone()
+    };
+    let mut specs = Vec::new();
+    for t in &accel_texts {
+        let s: AccelSpec = t.parse()?;
+        if s.name.starts_with("embree") {
+            anyhow::bail!(
+                "{t:?}: Embree fast and robust are always traced (leave them out with --no-embree)"
+            );
+        }
+        let k = kernel_of(&s)?;
+        specs.push((t.clone(), s, k));
+    }
+    // Generate every case first, so a bad spec fails before anything is traced.
+    let cases: Vec<StressCase> = case_specs
+        .iter()
+        .map(|c| {
+            accel_core::stress::generate(c, a.seed).with_context(|| format!("stress case {c}"))
+        })
+        .collect::<Result<_>>()?;
+    let device = if a.no_embree {
+        None
+    } else {
+        Some(Arc::new(EmbreeDevice::new(&EmbreeConfig {
+            isa: a.isa.clone(),
+            threads: 1,
+            quality,
+            robust: false,
+        })?))
+    };
+    let mut report = StressReport {
+        schema_version: results::SCHEMA_VERSION,
+        kind: "stress",
+        complete: false,
+        machine: results::Machine::current(),
+        embree: device.as_ref().map(|d| results::EmbreeInfo {
+            version: d.version_string(),
+            isa: d.isa().to_string(),
+            threads: 1,
+            quality: a.quality.clone(),
+        }),
+        config: serde_json::json!({
+            "seed": a.seed, "cases": case_specs, "accels": accel_texts, "embree": !a.no_embree,
+        }),
+        cases: Vec::new(),
+        records: Vec::new(),
+    };
+    let per_case = specs.len() as u64 + if device.is_some() { 2 } else { 0 } + 1;
+    let bar = ProgressBar::new(cases.len() as u64 * per_case);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>12} [{bar:30}] {pos}/{len} traces ({elapsed}, eta {eta}) {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix("stress");
+    let started = Instant::now();
+    for case in &cases {
+        let scene = Arc::new(case.scene.clone());
+        bar.set_message(format!("{} / exact", case.name));
+        let t = Instant::now();
+        let exact = trace(&Exact::new(scene.clone()), case);
+        let exact_seconds = t.elapsed().as_secs_f64();
+        bar.inc(1);
+        report.cases.push(CaseRecord {
+            name: case.name.clone(),
+            about: case.about.to_string(),
+            triangles: scene.num_triangles(),
+            scene_hash: format!("{:016x}", scene.content_hash()),
+            rays: case.rays.len(),
+            query: case.query.name().to_string(),
+            secondary_rays: case.origins.as_ref().map_or(0, |o| {
+                o.iter()
+                    .filter(|&&i| i != accel_core::exact::NO_ORIGIN)
+                    .count()
+            }),
+            exact_hits: match &exact {
+                Answers::Closest(e) => e.iter().filter(|h| h.is_some()).count(),
+                Answers::Any(e) => e.iter().filter(|&&h| h).count(),
+            },
+            exact_seconds,
+        });
+        // Brute force answers per kernel, the bit-exact reference of every structure.
+        let mut brute: BTreeMap<&'static str, Answers> = BTreeMap::new();
+        for (text, spec, kernel) in &specs {
+            bar.set_message(format!("{} / {text}", case.name));
+            let mut rec = StressRecord {
+                case: case.name.clone(),
+                tracer: text.clone(),
+                kernel: kernel.map(|k| k.name().to_string()),
+                skipped: None,
+                figures: None,
+                bruteforce_mismatches: None,
+                first_mismatch: None,
+                build_seconds: 0.0,
+                trace_seconds: 0.0,
+            };
+            let t = Instant::now();
+            match accel_core::spec::build_spec(spec, scene.clone()) {
+                Err(SpecError::Build {
+                    error: BuildError::NotApplicable(why),
+                    ..
+                }) => rec.skipped = Some(why),
+                Err(e) => {
+                    return Err(anyhow::Error::new(e).context(format!("{text} on {}", case.name)))
+                }
+                Ok(acc) => {
+                    rec.build_seconds = t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    let ours = trace(acc.as_ref(), case);
+                    rec.trace_seconds = t.elapsed().as_secs_f64();
+                    rec.figures = Some(figures(case, &ours, &exact));
+                    if let Some(k) = kernel {
+                        if spec.name != "bruteforce" {
+                            if !brute.contains_key(k.name()) {
+                                let bf: AccelSpec =
+                                    format!("bruteforce:kernel={}", k.name()).parse()?;
+                                let b = accel_core::spec::build_spec(&bf, scene.clone())?;
+                                brute.insert(k.name(), trace(b.as_ref(), case));
+                            }
+                            let (n, first) = mismatches(&case.rays, &ours, &brute[k.name()]);
+                            rec.bruteforce_mismatches = Some(n);
+                            rec.first_mismatch = first;
+                        } else {
+                            brute.entry(k.name()).or_insert(ours);
+                        }
+                    }
+                }
+            }
+            bar.inc(1);
+            report.records.push(rec);
+        }
+        if let Some(device) = &device {
+            for robust in [false, true] {
+                let name = if robust { "embree-robust" } else { "embree" };
+                bar.set_message(format!("{} / {name}", case.name));
+                let t = Instant::now();
+                let es = EmbreeScene::build(device, &scene, quality, robust)?;
+                let build_seconds = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                let theirs = trace(&es, case);
+                report.records.push(StressRecord {
+                    case: case.name.clone(),
+                    tracer: name.to_string(),
+                    kernel: None,
+                    skipped: None,
+                    figures: Some(figures(case, &theirs, &exact)),
+                    bruteforce_mismatches: None,
+                    first_mismatch: None,
+                    build_seconds,
+                    trace_seconds: t.elapsed().as_secs_f64(),
+                });
+                bar.inc(1);
+            }
+        }
+        results::write_json_atomic(&a.out, &report)?;
+    }
+    report.complete = true;
+    results::write_json_atomic(&a.out, &report)?;
+    bar.finish_and_clear();
+    print_table(&report.cases, &report.records);
+    let bad: u64 = report
+        .records
+        .iter()
+        .filter_map(|r| r.bruteforce_mismatches)
+        .sum();
+    eprintln!(
+        "{} cases x {} tracers in {:.1} s; wrote {}",
+        report.cases.len(),
+        per_case - 1,
+        started.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    if bad > 0 {
+        eprintln!("error: {bad} rays differ bit for bit from brute force with the same kernel");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Print one row per case × tracer; counts, so nothing is hidden by rounding.
+pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
+    println!(
+        "{:<26} {:<24} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
+        "case",
+        "tracer",
+        "rays",
+        "hits",
+        "f_miss",
+        "f_hit",
+        "w_prim",
+        "self_hit",
+        "ulp_mean",
+        "p99",
+        "max",
+        "vs_bf"
+    );
+    for r in records {
+        let c = cases.iter().find(|c| c.name == r.case);
+        let rays = c.map_or(0, |c| c.rays);
+        match &r.figures {
+            None => println!(
+                "{:<26} {:<24} {:>6} skipped: {}",
+                r.case,
+                r.tracer,
+                rays,
+                r.skipped.as_deref().unwrap_or("?")
+            ),
+            Some(f) => println!(
+                "{:<26} {:<24} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9.3} {:>6} {:>10} {:>6}",
+                r.case,
+                r.tracer,
+                f.rays,
+                f.exact_hits,
+                f.false_miss,
+                f.false_hit,
+                f.wrong_prim,
+                if f.secondary_rays > 0 {
+                    format!("{}/{}", f.self_hit, f.secondary_rays)
+                } else {
+                    "-".into()
+                },
+                f.ulp_mean,
+                f.ulp_p99,
+                f.ulp_max,
+                r.bruteforce_mismatches
+                    .map_or("-".into(), |n| n.to_string())
+            ),
+        }
+    }
+}
