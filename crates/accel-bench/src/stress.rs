@@ -101,6 +101,8 @@ pub struct StressRecord {
     pub kernel: Option<String>,
     /// Why it was skipped (then there are no figures).
     pub skipped: Option<String>,
+    /// The panic message, when the tracer panicked on this case (then there are no figures).
+    pub panicked: Option<String>,
     /// Error figures against the exact reference.
     pub figures: Option<ErrorFigures>,
     /// Rays whose answer differs bit for bit (t bits, primitive) from brute force with the same
@@ -138,6 +140,31 @@ fn trace(accel: &dyn DynAccel, case: &StressCase) -> Answers {
         QueryKind::Closest => Answers::Closest(par_intersect(accel, &case.rays)),
         QueryKind::Any => Answers::Any(par_occluded(accel, &case.rays)),
     }
+}
+
+/// The message of the first panic caught by [`trace_caught`] (the hook keeps stderr quiet).
+static PANIC: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// [`trace`], with a panic of the structure caught and returned as its message: a structure that
+/// panics on a stress case is a finding to record, not a reason to lose the rest of the table.
+fn trace_caught(accel: &dyn DynAccel, case: &StressCase) -> Result<Answers, String> {
+    *PANIC.lock().unwrap_or_else(|p| p.into_inner()) = None;
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|info| {
+        let mut first = PANIC.lock().unwrap_or_else(|p| p.into_inner());
+        if first.is_none() {
+            *first = Some(info.to_string().replace('\n', " "));
+        }
+    }));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trace(accel, case)));
+    std::panic::set_hook(hook);
+    r.map_err(|_| {
+        PANIC
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()
+            .unwrap_or_else(|| "panicked".into())
+    })
 }
 
 fn figures(case: &StressCase, ours: &Answers, exact: &Answers) -> ErrorFigures {
@@ -313,6 +340,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                 tracer: text.clone(),
                 kernel: kernel.map(|k| k.name().to_string()),
                 skipped: None,
+                panicked: None,
                 figures: None,
                 bruteforce_mismatches: None,
                 first_mismatch: None,
@@ -331,7 +359,15 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                 Ok(acc) => {
                     rec.build_seconds = t.elapsed().as_secs_f64();
                     let t = Instant::now();
-                    let ours = trace(acc.as_ref(), case);
+                    let ours = match trace_caught(acc.as_ref(), case) {
+                        Ok(o) => o,
+                        Err(msg) => {
+                            rec.panicked = Some(msg);
+                            bar.inc(1);
+                            report.records.push(rec);
+                            continue;
+                        }
+                    };
                     rec.trace_seconds = t.elapsed().as_secs_f64();
                     rec.figures = Some(figures(case, &ours, &exact));
                     if let Some(k) = kernel {
@@ -368,6 +404,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                     tracer: name.to_string(),
                     kernel: None,
                     skipped: None,
+                    panicked: None,
                     figures: Some(figures(case, &theirs, &exact)),
                     bruteforce_mismatches: None,
                     first_mismatch: None,
@@ -388,6 +425,11 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
         .iter()
         .filter_map(|r| r.bruteforce_mismatches)
         .sum();
+    let panics = report
+        .records
+        .iter()
+        .filter(|r| r.panicked.is_some())
+        .count();
     eprintln!(
         "{} cases x {} tracers in {:.1} s; wrote {}",
         report.cases.len(),
@@ -395,8 +437,13 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
         started.elapsed().as_secs_f64(),
         a.out.display()
     );
+    if panics > 0 {
+        eprintln!("error: {panics} traces panicked (see the table)");
+    }
     if bad > 0 {
         eprintln!("error: {bad} rays differ bit for bit from brute force with the same kernel");
+    }
+    if bad > 0 || panics > 0 {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
@@ -424,11 +471,15 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
         let rays = c.map_or(0, |c| c.rays);
         match &r.figures {
             None => println!(
-                "{:<26} {:<24} {:>6} skipped: {}",
+                "{:<26} {:<24} {:>6} {}",
                 r.case,
                 r.tracer,
                 rays,
-                r.skipped.as_deref().unwrap_or("?")
+                match (&r.panicked, &r.skipped) {
+                    (Some(p), _) => format!("PANICKED: {p}"),
+                    (None, Some(s)) => format!("skipped: {s}"),
+                    (None, None) => "?".into(),
+                }
             ),
             Some(f) => println!(
                 "{:<26} {:<24} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9.3} {:>6} {:>10} {:>6}",
