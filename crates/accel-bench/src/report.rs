@@ -18,6 +18,10 @@ pub struct ReportArgs {
     /// Output folder for the plots and summary.
     #[arg(long, default_value = "reports")]
     pub out: PathBuf,
+    /// A results file of `accel-bench stress` to draw too (a heatmap and a section of
+    /// summary.md); `--results` may itself be a stress file.
+    #[arg(long, value_name = "FILE")]
+    pub stress: Option<PathBuf>,
 }
 
 /// One measured record, as read back from the file.
@@ -322,12 +326,45 @@ fn summary(v: &Value, rows: &[Row]) -> String {
     s
 }
 
-/// Draw the report; returns the files written.
-pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
-    let text = std::fs::read_to_string(results)
-        .with_context(|| format!("reading results file {}", results.display()))?;
-    let v: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not valid JSON", results.display()))?;
+fn read_results(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading results file {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))
+}
+
+/// Draw the report of a run results file and/or a stress results file (either may be the stress
+/// file alone); returns the files written.
+pub fn draw_with(results: &Path, stress: Option<&Path>, out: &Path) -> Result<Vec<PathBuf>> {
+    let v = read_results(results)?;
+    if v["kind"] == "stress" {
+        let (md, mut written) = crate::stress::draw(&v, out)?;
+        let p = out.join("summary.md");
+        crate::results::write_text_atomic(&p, &md)?;
+        written.push(p);
+        return Ok(written);
+    }
+    let mut written = draw_run(&v, results, out)?;
+    if let Some(sp) = stress {
+        let sv = read_results(sp)?;
+        if sv["kind"] != "stress" {
+            bail!(
+                "{} is not a results file of `accel-bench stress` (kind = {})",
+                sp.display(),
+                sv["kind"]
+            );
+        }
+        let (md, w) = crate::stress::draw(&sv, out)?;
+        let p = out.join("summary.md");
+        let mut text = std::fs::read_to_string(&p).unwrap_or_default();
+        text.push('\n');
+        text.push_str(&md);
+        crate::results::write_text_atomic(&p, &text)?;
+        written.extend(w);
+    }
+    Ok(written)
+}
+
+fn draw_run(v: &Value, results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     if v["kind"] != "run" {
         bail!(
             "{} is not a results file of `accel-bench run` (kind = {})",
@@ -335,7 +372,7 @@ pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
             v["kind"]
         );
     }
-    let rows = rows(&v)?;
+    let rows = rows(v)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let machine = format!(
         "{}, {} cores, Embree {}",
@@ -345,7 +382,7 @@ pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     );
     let mut written = Vec::new();
     let md = out.join("summary.md");
-    crate::results::write_text_atomic(&md, &summary(&v, &rows))?;
+    crate::results::write_text_atomic(&md, &summary(v, &rows))?;
     written.push(md);
     if !rows.is_empty() {
         let p = out.join("time_ratio.svg");
@@ -360,7 +397,18 @@ pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 
 /// Run `report`.
 pub fn main(a: ReportArgs) -> Result<()> {
-    for p in draw(&a.results, &a.out)? {
+    let written = match &a.stress {
+        // `report --stress FILE` without a run results file: the stress report alone.
+        Some(s) if !a.results.exists() => {
+            eprintln!(
+                "note: {} does not exist; drawing the stress report only",
+                a.results.display()
+            );
+            draw_with(s, None, &a.out)?
+        }
+        s => draw_with(&a.results, s.as_deref(), &a.out)?,
+    };
+    for p in written {
         eprintln!("wrote {}", p.display());
     }
     Ok(())

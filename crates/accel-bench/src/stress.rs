@@ -504,3 +504,186 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
         }
     }
 }
+
+/// Wrong answers of one record per ray: false misses plus false hits (self-hits included).
+fn error_rate(f: &ErrorFigures) -> f64 {
+    (f.false_miss + f.false_hit) as f64 / f.rays.max(1) as f64
+}
+
+/// Heatmap colour of an error rate: green for 0, then yellow (1e-5) to red (≥ 10 %) on a log scale.
+fn heat(rate: f64) -> plotters::style::RGBColor {
+    use plotters::style::RGBColor;
+    if rate <= 0.0 {
+        return RGBColor(120, 200, 120);
+    }
+    let x = ((rate.log10() + 5.0) / 4.0).clamp(0.0, 1.0);
+    let lerp = |a: f64, b: f64| (a + (b - a) * x).round() as u8;
+    RGBColor(lerp(250.0, 215.0), lerp(225.0, 40.0), lerp(100.0, 40.0))
+}
+
+/// Draw a stress results file: `stress.svg` (case × tracer heatmap of the error rate against
+/// exact; a bold frame and `!` where a structure differs from brute force with its kernel) into
+/// `out`, and return the Markdown section for summary.md with the files written.
+pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec<PathBuf>)> {
+    use plotters::prelude::*;
+    use std::fmt::Write as _;
+    let cases: Vec<CaseRecord> = serde_json::from_value(v["cases"].clone())
+        .context("stress results file: malformed \"cases\"")?;
+    let records: Vec<StressRecord> = serde_json::from_value(v["records"].clone())
+        .context("stress results file: malformed \"records\"")?;
+    let mut tracers: Vec<&str> = Vec::new();
+    for r in &records {
+        if !tracers.contains(&r.tracer.as_str()) {
+            tracers.push(&r.tracer);
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join("stress.svg");
+    let (label_w, head_h, cell_w, cell_h) = (230i32, 190i32, 62i32, 22i32);
+    let size = (
+        (label_w + cell_w * tracers.len() as i32 + 20) as u32,
+        (head_h + cell_h * cases.len() as i32 + 60) as u32,
+    );
+    {
+        let root = SVGBackend::new(&path, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        let font = ("sans-serif", 11).into_font();
+        root.draw(&Text::new(
+            format!(
+                "stress suite: wrong answers against exact ((false misses + false hits) / rays) — {}, Embree {}",
+                v["machine"]["cpu"].as_str().unwrap_or("?"),
+                v["embree"]["version"].as_str().unwrap_or("none")
+            ),
+            (10, 12),
+            ("sans-serif", 14).into_font(),
+        ))?;
+        for (j, t) in tracers.iter().enumerate() {
+            let x = label_w + cell_w * j as i32 + cell_w / 2 - 5;
+            root.draw(&Text::new(
+                t.to_string(),
+                (x, head_h - 6),
+                font.clone().transform(FontTransform::Rotate270),
+            ))?;
+        }
+        for (i, c) in cases.iter().enumerate() {
+            let y = head_h + cell_h * i as i32;
+            root.draw(&Text::new(c.name.clone(), (6, y + 6), font.clone()))?;
+            for (j, t) in tracers.iter().enumerate() {
+                let x = label_w + cell_w * j as i32;
+                let r = records.iter().find(|r| r.case == c.name && r.tracer == *t);
+                let (fill, label) = match r {
+                    None => (RGBColor(255, 255, 255), String::new()),
+                    Some(r) if r.panicked.is_some() => (RGBColor(40, 40, 40), "panic".into()),
+                    Some(StressRecord { figures: None, .. }) => {
+                        (RGBColor(225, 225, 225), "n/a".into())
+                    }
+                    Some(StressRecord {
+                        figures: Some(f), ..
+                    }) => {
+                        let e = error_rate(f);
+                        let text = if e == 0.0 {
+                            "0".into()
+                        } else {
+                            format!("{:.2}%", 100.0 * e)
+                        };
+                        (heat(e), text)
+                    }
+                };
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell_w - 1, y + cell_h - 1)],
+                    fill.filled(),
+                ))?;
+                let bad = r.and_then(|r| r.bruteforce_mismatches).unwrap_or(0) > 0;
+                if bad {
+                    root.draw(&Rectangle::new(
+                        [(x + 1, y + 1), (x + cell_w - 2, y + cell_h - 2)],
+                        BLACK.stroke_width(3),
+                    ))?;
+                }
+                let color = if fill == RGBColor(40, 40, 40) {
+                    WHITE
+                } else {
+                    BLACK
+                };
+                root.draw(&Text::new(
+                    format!("{label}{}", if bad { " !" } else { "" }),
+                    (x + 4, y + 6),
+                    font.clone().color(&color),
+                ))?;
+            }
+        }
+        root.draw(&Text::new(
+            "green: no wrong answer; yellow→red: 1e-5 → 10 % of rays; grey n/a: not applicable (2-D structure on a 3-D case); bold frame and !: differs bit for bit from brute force with the same kernel",
+            (10, head_h + cell_h * cases.len() as i32 + 20),
+            font.clone(),
+        ))?;
+        root.present()?;
+    }
+    let mut md = String::new();
+    let _ = writeln!(md, "# Stress suite\n");
+    let _ = writeln!(
+        md,
+        "Seed {}; git {}; {}. Figures against the exact reference: false misses, false hits, wrong primitive (another triangle at another t), self-hits of secondary rays, t error in ULPs (hits both ways); `vs bf`: rays differing bit for bit from brute force with the same kernel (must be 0).\n",
+        v["config"]["seed"],
+        v["machine"]["git_revision"].as_str().unwrap_or("?"),
+        v["machine"]["date"].as_str().unwrap_or("?"),
+    );
+    let _ = writeln!(md, "| case | tracer | rays | exact hits | false miss | false hit | wrong prim | self-hit | ulp mean | ulp p99 | ulp max | vs bf |");
+    let _ = writeln!(
+        md,
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for r in &records {
+        match (&r.figures, &r.panicked) {
+            (Some(f), _) => {
+                let _ = writeln!(
+                    md,
+                    "| {} | `{}` | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} |",
+                    r.case,
+                    r.tracer,
+                    f.rays,
+                    f.exact_hits,
+                    f.false_miss,
+                    f.false_hit,
+                    f.wrong_prim,
+                    if f.secondary_rays > 0 {
+                        format!("{}/{}", f.self_hit, f.secondary_rays)
+                    } else {
+                        "–".into()
+                    },
+                    f.ulp_mean,
+                    f.ulp_p99,
+                    f.ulp_max,
+                    r.bruteforce_mismatches
+                        .map_or("–".into(), |n| n.to_string())
+                );
+            }
+            (None, Some(p)) => {
+                let _ = writeln!(
+                    md,
+                    "| {} | `{}` | panicked: {} |||||||||| |",
+                    r.case, r.tracer, p
+                );
+            }
+            (None, None) => {}
+        }
+    }
+    let skipped: Vec<&str> = tracers
+        .iter()
+        .copied()
+        .filter(|t| {
+            records
+                .iter()
+                .filter(|r| r.tracer == *t)
+                .all(|r| r.skipped.is_some())
+        })
+        .collect();
+    if !skipped.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nNot applicable to any case (3-D meshes): {}.",
+            skipped.join(", ")
+        );
+    }
+    Ok((md, vec![path]))
+}
