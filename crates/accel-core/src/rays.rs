@@ -284,6 +284,8 @@ pub struct RaySet {
     pub light: Option<Vec3>,
     /// Primary rays traced to make secondary rays (0 for primary and random sets).
     pub primary_traced: usize,
+    /// For shadow and diffuse sets, the triangle each ray leaves from (for self-hit figures).
+    pub origins: Option<Vec<u32>>,
 }
 
 impl RaySet {
@@ -447,6 +449,7 @@ pub fn generate_with(
         camera,
         light,
         primary_traced: 0,
+        origins: None,
     };
     match (kind, planar) {
         (RayKind::Primary, _) => set.rays = any_primary_batch(scene, &camera, count, seed, 0)?,
@@ -547,6 +550,7 @@ fn secondary(set: &mut RaySet, scene: &Scene, tracer: &dyn DynAccel) -> Result<(
     let count = set.count;
     let mut rng = stream(set.seed, TAG_SECONDARY, set.kind as u64);
     let mut out = Vec::with_capacity(count);
+    let mut origins = Vec::with_capacity(count);
     let mut traced = 0usize;
     let mut batch = 0u64;
     // Bound on total primary work: the minimum hit fraction over the whole request.
@@ -580,6 +584,7 @@ fn secondary(set: &mut RaySet, scene: &Scene, tracer: &dyn DynAccel) -> Result<(
                 continue;
             };
             out.push(r);
+            origins.push(hit.prim);
         }
         // Judge the hit fraction only once enough rays were traced for it to mean something.
         let too_few = traced >= MIN_JUDGED && out.len() * MIN_HIT_FRACTION_INV < traced;
@@ -595,6 +600,7 @@ fn secondary(set: &mut RaySet, scene: &Scene, tracer: &dyn DynAccel) -> Result<(
         batch += 1;
     }
     set.rays = out;
+    set.origins = Some(origins);
     set.primary_traced = traced;
     Ok(())
 }
