@@ -36,6 +36,14 @@ struct Row {
     refs_per_tri: f64,
     /// Mean per-ray counters: cells stepped, inner nodes, leaves, primitive tests.
     counters: [f64; 4],
+    /// Against the exact reference (runs with `--exact`): wrong answers per million rays, and the
+    /// mean t error in ULPs.
+    exact: Option<(f64, f64)>,
+}
+
+/// Error figures of a record against exact: (wrong answers in ppm, mean ULP error).
+fn exact_errors(e: &Value) -> Option<(f64, f64)> {
+    Some((e["error_rate"].as_f64()? * 1e6, e["ulp_mean"].as_f64()?))
 }
 
 fn rows(v: &Value) -> Result<Vec<Row>> {
@@ -90,6 +98,7 @@ fn rows(v: &Value) -> Result<Vec<Row>> {
                 / r["scene"]["triangles"].as_f64().unwrap_or(f64::NAN),
             counters: ["cells", "nodes", "leaves", "prims"]
                 .map(|k| r["counters"][k]["mean"].as_f64().unwrap_or(f64::NAN)),
+            exact: exact_errors(&r["errors"]),
         });
     }
     Ok(out)
@@ -194,66 +203,147 @@ fn ratio_chart(rows: &[Row], machine: &str, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Scatter of run time (ratio to Embree) against error (disagreements per million rays).
-fn time_vs_error(rows: &[Row], machine: &str, path: &Path) -> Result<()> {
-    let mut specs: Vec<String> = Vec::new();
-    for r in rows {
-        if !specs.contains(&r.spec) {
-            specs.push(r.spec.clone());
-        }
+/// One point of the run-time-against-error plot.
+struct Point {
+    /// Structure spec or Embree mode (the legend entry).
+    tracer: String,
+    /// Single-thread trace time over Embree fast's, same run.
+    time_ratio: f64,
+    /// The error figures (one per panel).
+    y: Vec<f64>,
+}
+
+/// Points of every timed record, plus Embree's own modes (robust timed against fast) when the
+/// run has error figures against exact.
+fn error_points(v: &Value, rows: &[Row]) -> (Vec<Point>, Vec<&'static str>) {
+    let with_exact = rows.iter().any(|r| r.exact.is_some());
+    if !with_exact {
+        let pts = rows
+            .iter()
+            .map(|r| Point {
+                tracer: r.spec.clone(),
+                time_ratio: r.time_ratio,
+                y: vec![r.disagree_ppm],
+            })
+            .collect();
+        return (pts, vec!["rays not agree/tie vs worst Embree mode (ppm)"]);
     }
-    let finite: Vec<&Row> = rows
+    let mut pts: Vec<Point> = rows
         .iter()
-        .filter(|r| r.time_ratio.is_finite() && r.time_ratio > 0.0)
+        .filter_map(|r| {
+            let (e, u) = r.exact?;
+            Some(Point {
+                tracer: r.spec.clone(),
+                time_ratio: r.time_ratio,
+                y: vec![e, u],
+            })
+        })
+        .collect();
+    let embree: Vec<&Value> = v["embree_records"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .collect();
+    for e in &embree {
+        let Some((err, ulp)) = exact_errors(&e["errors"]) else {
+            continue;
+        };
+        let fast = embree
+            .iter()
+            .find(|f| f["scene"] == e["scene"] && f["rays"] == e["rays"] && f["mode"] == "embree");
+        let (Some(t), Some(tf)) = (
+            e["median_seconds"].as_f64(),
+            fast.and_then(|f| f["median_seconds"].as_f64()),
+        ) else {
+            continue;
+        };
+        pts.push(Point {
+            tracer: e["mode"].as_str().unwrap_or("embree").to_string(),
+            time_ratio: t / tf,
+            y: vec![err, ulp],
+        });
+    }
+    (
+        pts,
+        vec![
+            "wrong answers vs exact (ppm of rays)",
+            "mean |t − t_exact| (ULP)",
+        ],
+    )
+}
+
+/// Scatter of run time (ratio to Embree) against error: against the exact reference (wrong
+/// answers and mean ULP error, one panel each) when the run has it, else disagreements with Embree.
+fn time_vs_error(v: &Value, rows: &[Row], machine: &str, path: &Path) -> Result<()> {
+    let (points, panels) = error_points(v, rows);
+    let finite: Vec<&Point> = points
+        .iter()
+        .filter(|p| p.time_ratio.is_finite() && p.time_ratio > 0.0)
         .collect();
     if finite.is_empty() {
         bail!("no timed records to plot");
     }
+    let mut tracers: Vec<&str> = Vec::new();
+    for p in &finite {
+        if !tracers.contains(&p.tracer.as_str()) {
+            tracers.push(&p.tracer);
+        }
+    }
     let lo = finite
         .iter()
-        .map(|r| r.time_ratio)
+        .map(|p| p.time_ratio)
         .fold(f64::INFINITY, f64::min)
         / 1.5;
-    let hi = finite.iter().map(|r| r.time_ratio).fold(0.0, f64::max) * 1.5;
-    let ymax = finite
-        .iter()
-        .map(|r| r.disagree_ppm)
-        .fold(0.0, f64::max)
-        .max(100.0)
-        * 1.1;
-    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    let hi = finite.iter().map(|p| p.time_ratio).fold(0.0, f64::max) * 1.5;
+    let width = 900 * panels.len() as u32 / if panels.len() > 1 { 2 } else { 1 };
+    let root = SVGBackend::new(path, (width.max(900), 600)).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("run time against error, per scene × ray set — {machine}"),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d((lo..hi).log_scale(), 0f64..ymax)?;
-    chart
-        .configure_mesh()
-        .x_desc("single-thread trace time / Embree (log)")
-        .y_desc("rays not agree/tie vs worst Embree mode (ppm)")
-        .draw()?;
-    for (si, spec) in specs.iter().enumerate() {
-        let color = COLORS[si % COLORS.len()];
+    let (title, body) = root.split_vertically(40);
+    title.draw(&Text::new(
+        format!("run time against error, per scene × ray set — {machine}"),
+        (12, 12),
+        ("sans-serif", 18),
+    ))?;
+    let areas = body.split_evenly((1, panels.len()));
+    for (k, (area, ydesc)) in areas.iter().zip(&panels).enumerate() {
+        let ymax = finite
+            .iter()
+            .map(|p| p.y[k])
+            .filter(|y| y.is_finite())
+            .fold(0.0, f64::max)
+            .max(if k == 0 { 100.0 } else { 1.0 })
+            * 1.1;
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d((lo..hi).log_scale(), 0f64..ymax)?;
         chart
-            .draw_series(
-                finite
-                    .iter()
-                    .filter(|r| &r.spec == spec)
-                    .map(|r| Circle::new((r.time_ratio, r.disagree_ppm), 4, color.filled())),
-            )?
-            .label(spec.clone())
-            .legend(move |(x, y)| Circle::new((x + 5, y), 4, color.filled()));
+            .configure_mesh()
+            .x_desc("single-thread trace time / Embree fast (log)")
+            .y_desc(*ydesc)
+            .draw()?;
+        for (si, tracer) in tracers.iter().enumerate() {
+            let color = COLORS[si % COLORS.len()];
+            let series = finite
+                .iter()
+                .filter(|p| p.tracer == *tracer && p.y[k].is_finite())
+                .map(|p| Circle::new((p.time_ratio, p.y[k]), 4, color.filled()));
+            let drawn = chart.draw_series(series)?;
+            if k == 0 {
+                drawn
+                    .label(tracer.to_string())
+                    .legend(move |(x, y)| Circle::new((x + 5, y), 4, color.filled()));
+            }
+        }
+        if k == 0 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
     root.present()?;
     Ok(())
 }
@@ -307,6 +397,7 @@ fn summary(v: &Value, rows: &[Row]) -> String {
         s,
         "\nCounters are means per ray (cells stepped, inner nodes visited, leaves visited, ray/primitive tests); refs / tri is stored references per triangle.\n"
     );
+    errors_table(&mut s, v);
     let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
     for r in v["records"].as_array().into_iter().flatten() {
         if let Some(why) = r["skipped"].as_str() {
@@ -320,6 +411,70 @@ fn summary(v: &Value, rows: &[Row]) -> String {
         }
     }
     s
+}
+
+/// The error figures against the exact reference, per structure and Embree mode (runs with `--exact`).
+fn errors_table(s: &mut String, v: &Value) {
+    let mut lines = Vec::new();
+    let row = |scene: &str, rays: &str, tracer: &str, e: &Value| {
+        let n = |k: &str| e[k].as_u64().unwrap_or(0);
+        let self_hit = if n("secondary_rays") > 0 {
+            n("self_hit").to_string()
+        } else {
+            "–".into()
+        };
+        format!(
+            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
+            n("rays"),
+            n("false_miss"),
+            n("false_hit"),
+            n("wrong_prim"),
+            n("invalid_hit"),
+            self_hit,
+            e["ulp_mean"].as_f64().unwrap_or(f64::NAN),
+            n("ulp_p99"),
+            n("ulp_max")
+        )
+    };
+    for r in v["records"].as_array().into_iter().flatten() {
+        if r["errors"].is_object() {
+            lines.push(row(
+                r["scene"]["name"].as_str().unwrap_or("?"),
+                r["rays"]["kind"].as_str().unwrap_or("?"),
+                r["accel"]["spec"].as_str().unwrap_or("?"),
+                &r["errors"],
+            ));
+        }
+    }
+    for e in v["embree_records"].as_array().into_iter().flatten() {
+        if e["errors"].is_object() {
+            lines.push(row(
+                e["scene"].as_str().unwrap_or("?"),
+                e["rays"].as_str().unwrap_or("?"),
+                e["mode"].as_str().unwrap_or("?"),
+                &e["errors"],
+            ));
+        }
+    }
+    if lines.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## Errors against the exact reference\n");
+    let _ = writeln!(
+        s,
+        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all); invalid hits name a triangle the ray does not hit in its interval; self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | invalid | self-hit | mean ULP | p99 ULP | max ULP |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for l in lines {
+        let _ = writeln!(s, "{l}");
+    }
 }
 
 /// Draw the report; returns the files written.
@@ -352,7 +507,7 @@ pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
         ratio_chart(&rows, &machine, &p)?;
         written.push(p);
         let p = out.join("time_vs_error.svg");
-        time_vs_error(&rows, &machine, &p)?;
+        time_vs_error(&v, &rows, &machine, &p)?;
         written.push(p);
     }
     Ok(written)

@@ -1,16 +1,18 @@
 //! `accel-bench run`: the default benchmark-and-validation matrix (scenes × ray sets × structures),
 //! written as one versioned results file (DESIGN.md section 6) after every scene, atomically.
 
+use crate::results;
+use crate::trace::{answers, compare, errors, Answers};
 use crate::validate::{
     init_threads, load_scene, parse_quality, ray_generator, tolerance, SceneInfo, GENERATOR_SPEC,
 };
-use crate::{results, trace};
+use accel_core::exact::{ErrorFigures, Exact};
 use accel_core::rays::{RayKind, RaySet};
-use accel_core::{AccelSpec, BuildStats, Counts, DynAccel, Hit, Scene};
+use accel_core::{AccelSpec, BuildStats, Counts, DynAccel};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use oracle::compare::{compare_any, compare_closest, Comparison, Tolerance};
+use oracle::compare::Comparison;
 use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -57,6 +59,10 @@ pub struct RunArgs {
     /// Relative tolerance on t for the comparisons.
     #[arg(long, default_value_t = 1e-4)]
     pub tol_rel: f32,
+    /// Also trace every ray set with the exact reference: a comparison `exact` per record and the
+    /// error figures of every structure and Embree mode against it (`errors`).
+    #[arg(long)]
+    pub exact: bool,
 }
 
 fn default_accels() -> Vec<String> {
@@ -179,8 +185,10 @@ pub struct Record {
     pub trace: Option<TraceRecord>,
     /// Per-ray counters.
     pub counters: Option<CounterRecord>,
-    /// Agreement with Embree fast and robust.
+    /// Agreement with Embree fast and robust (and the exact reference with `--exact`).
     pub agreement: Vec<Comparison>,
+    /// Error figures against the exact reference (with `--exact`).
+    pub errors: Option<ErrorFigures>,
 }
 
 /// Embree's own measurements per scene and ray set.
@@ -198,6 +206,8 @@ pub struct EmbreeRecord {
     pub median_seconds: f64,
     /// Million rays per second.
     pub mrays_per_s: f64,
+    /// Error figures against the exact reference (with `--exact`).
+    pub errors: Option<ErrorFigures>,
 }
 
 #[derive(Serialize)]
@@ -231,14 +241,6 @@ fn time_median(repeats: u32, mut f: impl FnMut()) -> f64 {
     )
 }
 
-/// The answers of one structure to a ray set.
-enum Answers {
-    /// Closest hits.
-    Closest(Vec<Option<Hit>>),
-    /// Any-hit results.
-    Any(Vec<bool>),
-}
-
 /// Trace a ray set once on the current thread (the timed path).
 fn run_once(accel: &dyn DynAccel, rays: &RaySet) -> Answers {
     if rays.any_hit {
@@ -249,15 +251,6 @@ fn run_once(accel: &dyn DynAccel, rays: &RaySet) -> Answers {
         let mut o = vec![None; rays.rays.len()];
         accel.intersect_batch(&rays.rays, &mut o);
         Answers::Closest(o)
-    }
-}
-
-/// Trace a ray set in parallel with a progress bar (the checking path).
-fn answers(accel: &dyn DynAccel, rays: &RaySet, what: &str) -> Answers {
-    if rays.any_hit {
-        Answers::Any(trace::any(accel, &rays.rays, what))
-    } else {
-        Answers::Closest(trace::closest(accel, &rays.rays, what))
     }
 }
 
@@ -281,23 +274,6 @@ fn time_pair(
         b.push(t.elapsed().as_secs_f64());
     }
     (median(a), median(b))
-}
-
-fn compare(
-    name: &str,
-    scene: &Scene,
-    rays: &RaySet,
-    ours: &Answers,
-    theirs: &Answers,
-    tol: &Tolerance,
-) -> Comparison {
-    match (ours, theirs) {
-        (Answers::Any(o), Answers::Any(t)) => compare_any(name, &rays.rays, o, t),
-        (Answers::Closest(o), Answers::Closest(t)) => {
-            compare_closest(name, scene, &rays.rays, o, t, tol)
-        }
-        _ => unreachable!("both answer sets come from the same ray set"),
-    }
 }
 
 fn counted(accel: &dyn DynAccel, rays: &RaySet) -> Vec<Counts> {
@@ -392,6 +368,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             seconds: t.elapsed().as_secs_f64(),
             stats: DynAccel::stats(&robust),
         };
+        let exact_ref = a.exact.then(|| Exact::new(scene.clone()));
         // Per spec (same order as `specs`): the built structure, or why it was skipped.
         let mut built: Vec<Built> = Vec::new();
         for spec in &specs {
@@ -460,14 +437,25 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                 &ray_cfg,
             )?;
             // Embree's answers are traced once per ray set and compared with every structure.
-            let references = [
+            let mut references = vec![
                 ("embree", answers(&fast, &rays, "embree")),
                 ("embree-robust", answers(&robust, &rays, "embree-robust")),
             ];
-            for (mode, es, b) in [
+            let exact = exact_ref.as_ref().map(|x| answers(x, &rays, "exact"));
+            let embree_errors: Vec<Option<ErrorFigures>> = references
+                .iter()
+                .map(|(_, ans)| exact.as_ref().map(|e| errors(&scene, &rays, ans, e)))
+                .collect();
+            if let Some(e) = exact {
+                references.push(("exact", e));
+            }
+            for ((mode, es, b), err) in [
                 ("embree", &fast, &fast_build),
                 ("embree-robust", &robust, &robust_build),
-            ] {
+            ]
+            .into_iter()
+            .zip(embree_errors)
+            {
                 let secs = time_median(a.repeats, || {
                     std::hint::black_box(run_once(es, &rays));
                 });
@@ -478,6 +466,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                     build: b.clone(),
                     median_seconds: secs,
                     mrays_per_s: rays.rays.len() as f64 / secs / 1e6,
+                    errors: err,
                 });
             }
             for ((spec, spec_text), b) in specs.iter().zip(&a.accel).zip(&built) {
@@ -501,6 +490,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                     trace: None,
                     counters: None,
                     agreement: Vec::new(),
+                    errors: None,
                 };
                 if let Some((acc, build)) = acc {
                     rec.accel.params = acc.params();
@@ -521,6 +511,10 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                         .iter()
                         .map(|(name, theirs)| compare(name, &scene, &rays, &ours, theirs, &tol))
                         .collect();
+                    rec.errors = references
+                        .iter()
+                        .find(|(name, _)| *name == "exact")
+                        .map(|(_, e)| errors(&scene, &rays, &ours, e));
                 }
                 overall.inc(1);
                 report.records.push(rec);

@@ -1,7 +1,10 @@
 //! Parallel batch tracing with a progress bar.
 
-use accel_core::{DynAccel, Hit, Ray};
+use accel_core::exact::{any_figures, closest_figures, ErrorFigures};
+use accel_core::rays::RaySet;
+use accel_core::{DynAccel, Hit, Ray, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
+use oracle::compare::{compare_any, compare_closest, Comparison, Tolerance};
 use rayon::prelude::*;
 
 /// Rays per parallel work item.
@@ -47,4 +50,50 @@ pub fn any(accel: &dyn DynAccel, rays: &[Ray], what: &str) -> Vec<bool> {
         });
     pb.finish_and_clear();
     out
+}
+
+/// The answers of one tracer to a ray set.
+pub enum Answers {
+    /// Closest hits.
+    Closest(Vec<Option<Hit>>),
+    /// Any-hit results.
+    Any(Vec<bool>),
+}
+
+/// Trace a ray set in parallel with a progress bar (the checking path).
+pub fn answers(accel: &dyn DynAccel, rays: &RaySet, what: &str) -> Answers {
+    if rays.any_hit {
+        Answers::Any(any(accel, &rays.rays, what))
+    } else {
+        Answers::Closest(closest(accel, &rays.rays, what))
+    }
+}
+
+/// Per-ray verdicts of `ours` against `theirs` (the reference named `name`).
+pub fn compare(
+    name: &str,
+    scene: &Scene,
+    rays: &RaySet,
+    ours: &Answers,
+    theirs: &Answers,
+    tol: &Tolerance,
+) -> Comparison {
+    match (ours, theirs) {
+        (Answers::Any(o), Answers::Any(t)) => compare_any(name, &rays.rays, o, t),
+        (Answers::Closest(o), Answers::Closest(t)) => {
+            compare_closest(name, scene, &rays.rays, o, t, tol)
+        }
+        _ => unreachable!("both answer sets come from the same ray set"),
+    }
+}
+
+/// Error figures of `answers` against the exact reference's answers to the same rays.
+pub fn errors(scene: &Scene, rays: &RaySet, answers: &Answers, exact: &Answers) -> ErrorFigures {
+    match (answers, exact) {
+        (Answers::Any(o), Answers::Any(e)) => any_figures(&rays.rays, o, e),
+        (Answers::Closest(o), Answers::Closest(e)) => {
+            closest_figures(scene, &rays.rays, rays.origins.as_deref(), o, e)
+        }
+        _ => unreachable!("both answer sets come from the same ray set"),
+    }
 }

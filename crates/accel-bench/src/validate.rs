@@ -1,11 +1,12 @@
 //! `accel-bench validate`: one structure, one ray set, compared ray by ray with Embree.
 
 use crate::{results, trace};
+use accel_core::exact::ErrorFigures;
 use accel_core::rays::{RayConfig, RayKind, RaySet};
 use accel_core::{AccelSpec, DynAccel, Scene};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use oracle::compare::{compare_any, compare_closest, Comparison, Tolerance};
+use oracle::compare::{Comparison, Tolerance};
 use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene, Quality};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -49,6 +50,10 @@ pub struct ValidateArgs {
     /// Embree build quality.
     #[arg(long, default_value = "high", value_parser = ["low", "medium", "high"])]
     pub quality: String,
+    /// Also trace with the exact reference: add a comparison `exact` and the error figures of the
+    /// structure and of Embree (fast and robust) against it.
+    #[arg(long)]
+    pub exact: bool,
     /// Exit with code 3 when the agree+tie fraction against any Embree reference is below this.
     #[arg(long, value_name = "FRACTION")]
     pub min_agree: Option<f64>,
@@ -175,6 +180,18 @@ struct ValidateReport {
     tolerance: Tolerance,
     embree: results::EmbreeInfo,
     comparisons: Vec<Comparison>,
+    /// With `--exact`: the error figures of the structure and of each Embree mode against exact.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    errors_vs_exact: Vec<ExactErrors>,
+}
+
+/// One tracer's error figures against the exact reference.
+#[derive(Serialize, Clone)]
+pub struct ExactErrors {
+    /// The tracer: a structure spec, `embree` or `embree-robust`.
+    pub tracer: String,
+    /// Its figures.
+    pub figures: ErrorFigures,
 }
 
 /// Run `validate`.
@@ -226,37 +243,41 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         robust: false,
     };
     let device = Arc::new(EmbreeDevice::new(&cfg)?);
-    let mut comparisons = Vec::new();
-    let ours_closest;
-    let ours_any;
-    if rays.any_hit {
-        ours_any = Some(trace::any(accel.as_ref(), &rays.rays, &a.accel));
-        ours_closest = None;
-    } else {
-        ours_closest = Some(trace::closest(accel.as_ref(), &rays.rays, &a.accel));
-        ours_any = None;
-    }
+    let ours = trace::answers(accel.as_ref(), &rays, &a.accel);
+    let mut refs: Vec<(&str, trace::Answers)> = Vec::new();
     for robust in [false, true] {
         let es = EmbreeScene::build(&device, &scene, quality, robust)?;
         let name = if robust { "embree-robust" } else { "embree" };
-        let c = if let Some(ours) = &ours_any {
-            let theirs = trace::any(&es, &rays.rays, name);
-            compare_any(name, &rays.rays, ours, &theirs)
-        } else {
-            let theirs = trace::closest(&es, &rays.rays, name);
-            compare_closest(
-                name,
-                &scene,
-                &rays.rays,
-                ours_closest.as_ref().unwrap(),
-                &theirs,
-                &tol,
-            )
-        };
-        comparisons.push(c);
+        refs.push((name, trace::answers(&es, &rays, name)));
     }
+    let mut errors = Vec::new();
+    if a.exact {
+        let t0 = Instant::now();
+        let ex = accel_core::exact::Exact::new(scene.clone());
+        let exact = trace::answers(&ex, &rays, "exact");
+        eprintln!("exact reference in {:.3} s", t0.elapsed().as_secs_f64());
+        errors.push(ExactErrors {
+            tracer: a.accel.clone(),
+            figures: trace::errors(&scene, &rays, &ours, &exact),
+        });
+        for (name, theirs) in &refs {
+            errors.push(ExactErrors {
+                tracer: name.to_string(),
+                figures: trace::errors(&scene, &rays, theirs, &exact),
+            });
+        }
+        refs.push(("exact", exact));
+    }
+    let comparisons: Vec<Comparison> = refs
+        .iter()
+        .map(|(name, theirs)| trace::compare(name, &scene, &rays, &ours, theirs, &tol))
+        .collect();
 
     print_table(&a.accel, &scene, &rays, &comparisons);
+    if !errors.is_empty() {
+        println!();
+        print_errors(&errors);
+    }
     let report = ValidateReport {
         schema_version: results::SCHEMA_VERSION,
         kind: "validate",
@@ -280,6 +301,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
             quality: a.quality.clone(),
         },
         comparisons,
+        errors_vs_exact: errors,
     };
     if let Some(p) = &a.json {
         results::write_json_atomic(p, &report)?;
@@ -349,5 +371,41 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
             let t: Vec<String> = c.tags.iter().map(|(k, n)| format!("{k}={n}")).collect();
             println!("{:<14} disagreements by tag: {}", "", t.join(", "));
         }
+    }
+}
+
+/// Print the error figures against the exact reference.
+pub fn print_errors(rows: &[ExactErrors]) {
+    println!(
+        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>8}",
+        "errors vs exact",
+        "false_miss",
+        "false_hit",
+        "wrong_prim",
+        "invalid",
+        "self_hit",
+        "ulp_mean",
+        "ulp_p99",
+        "ulp_max"
+    );
+    for r in rows {
+        let f = &r.figures;
+        let self_hit = if f.secondary_rays > 0 {
+            f.self_hit.to_string()
+        } else {
+            "-".into()
+        };
+        println!(
+            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9.3} {:>8} {:>8}",
+            r.tracer,
+            f.false_miss,
+            f.false_hit,
+            f.wrong_prim,
+            f.invalid_hit,
+            self_hit,
+            f.ulp_mean,
+            f.ulp_p99,
+            f.ulp_max
+        );
     }
 }

@@ -3,7 +3,9 @@
 //! is behind the origin (1.8 % of diffuse rays against Embree robust). Every structure, both
 //! kernels: no hit that Embree robust misses at a distance below 1e-2 (a self-hit), and agreement
 //! with Embree robust on at least 99.9 % of rays (what remains are rays within an ulp of a sliver's
-//! long edge, where either answer is right).
+//! long edge, where either answer is right). Against the exact reference: no structure reports a
+//! hit whose exact t lies outside the ray's interval on the ray's own sliver (no self-hit), while
+//! Embree fast does on this scene — the exact reference tells the two apart.
 
 use accel_core::accel::par_intersect;
 use accel_core::rays::{generate, RayKind};
@@ -27,6 +29,20 @@ fn no_self_hits_on_slivers() {
     let gen = accel_core::spec::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
     let rays = generate(RayKind::Diffuse, &scene, 6000, 3, gen.as_ref()).expect("rays");
     let theirs = par_intersect(&robust, &rays.rays);
+    let exact = accel_core::exact::Exact::new(scene.clone());
+    let truth = accel_core::exact::trace_closest(&exact, &rays.rays);
+    let origins = rays.origins.as_deref();
+    assert_eq!(origins.map(|o| o.len()), Some(rays.rays.len()));
+    let figures = |answers: &[Option<accel_core::Hit>]| {
+        accel_core::exact::closest_figures(&scene, &rays.rays, origins, answers, &truth)
+    };
+    let fast = EmbreeScene::build(&dev, &scene, Quality::High, false).expect("Embree scene");
+    let embree_fast = figures(&par_intersect(&fast, &rays.rays));
+    assert!(
+        embree_fast.self_hit > 0,
+        "Embree fast self-hits on these slivers: {embree_fast:?}"
+    );
+    assert_eq!(figures(&theirs).self_hit, 0, "Embree robust does not");
     for spec in [
         "bruteforce",
         "bruteforce:kernel=mt",
@@ -45,6 +61,16 @@ fn no_self_hits_on_slivers() {
             .filter(|(o, t)| t.is_none() && o.is_some_and(|h| h.t < 1e-2))
             .count();
         assert_eq!(self_hits, 0, "{spec}: {self_hits} self-hits on slivers");
+        let f = figures(&ours);
+        assert_eq!(
+            (f.self_hit, f.secondary_rays),
+            (0, rays.rays.len() as u64),
+            "{spec}: self-hits against exact {f:?}"
+        );
+        assert!(
+            f.error_rate < 1e-3,
+            "{spec}: wrong answers against exact {f:?}"
+        );
         let c = compare_closest(
             "embree-robust",
             &scene,
