@@ -452,7 +452,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
 /// Print one row per case × tracer; counts, so nothing is hidden by rounding.
 pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
     println!(
-        "{:<26} {:<24} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
+        "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
         "case",
         "tracer",
         "rays",
@@ -471,7 +471,7 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
         let rays = c.map_or(0, |c| c.rays);
         match &r.figures {
             None => println!(
-                "{:<26} {:<24} {:>6} {}",
+                "{:<26} {:<28} {:>6} {}",
                 r.case,
                 r.tracer,
                 rays,
@@ -482,7 +482,7 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
                 }
             ),
             Some(f) => println!(
-                "{:<26} {:<24} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9.3} {:>6} {:>10} {:>6}",
+                "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9.3} {:>6} {:>10} {:>6}",
                 r.case,
                 r.tracer,
                 f.rays,

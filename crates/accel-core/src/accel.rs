@@ -140,7 +140,7 @@ pub trait Accel: Send + Sync {
     /// The parameters it was built with, as JSON (round-trips into results files).
     fn params(&self) -> serde_json::Value;
     /// Whether the batch facade ([`DynAccel`]) answers rays that are not
-    /// [traceable](Ray::is_traceable) itself (no hit) instead of passing them on. `true` for every
+    /// [well formed](Ray::is_well_formed) itself (no hit) instead of passing them on. `true` for every
     /// structure: traversals may then assume finite rays with a non-zero direction and an ordered
     /// interval (the grid DDA, called directly, indexes out of range for a zero direction).
     /// Embree sets it to `false` so its own answers are recorded as they are.
@@ -164,7 +164,7 @@ pub trait Build: Accel + Sized {
 }
 
 /// Object-safe batch facade over [`Accel`], so a CLI can pick a structure by name without a
-/// virtual call per ray. Rays that are not [traceable](Ray::is_traceable) get no hit here, before
+/// virtual call per ray. Rays that are not [well formed](Ray::is_well_formed) get no hit here, before
 /// any traversal (unless [`Accel::GUARD_UNTRACEABLE`] is `false`): one definition of the answer
 /// to NaN/Inf input for every structure.
 pub trait DynAccel: Send + Sync {
@@ -189,7 +189,7 @@ pub trait DynAccel: Send + Sync {
 /// Whether `T` answers `ray` at all, or the facade's guard answers "no hit" for it.
 #[inline(always)]
 fn traced<T: Accel>(ray: &Ray) -> bool {
-    !T::GUARD_UNTRACEABLE || ray.is_traceable()
+    !T::GUARD_UNTRACEABLE || ray.is_well_formed()
 }
 
 impl<T: Accel> DynAccel for T {

@@ -32,29 +32,21 @@ impl Ray {
         self.org + self.dir * t
     }
 
-    /// Whether every component is finite (`t_max` may be `+inf`) and the interval is ordered.
+    /// Whether every component is finite (`t_max` may be `+inf`), the direction is not zero and
+    /// the interval is ordered.
+    ///
+    /// The harness's one answer for every other ray (NaN/Inf in the origin or direction, a zero
+    /// direction of either sign, a NaN or infinite `t_min`, a NaN `t_max`, `t_min > t_max`) is
+    /// **no hit**, the exact reference's answer ([`crate::exact`]), in every structure: the batch
+    /// facade ([`crate::DynAccel`]) and brute force answer such rays themselves, before any
+    /// traversal. Embree's answers to them are recorded as Embree gives them.
+    #[inline]
     pub fn is_well_formed(&self) -> bool {
         self.org.is_finite()
             && self.dir.is_finite()
             && self.dir != Vec3::ZERO
             && self.t_min.is_finite()
             && !self.t_max.is_nan()
-            && self.t_min <= self.t_max
-    }
-
-    /// Whether the ray can hit anything: finite origin and direction, a non-zero direction and
-    /// an ordered interval without NaN (`t_min = -inf` and `t_max = +inf` are legal).
-    ///
-    /// The harness's one answer for every other ray (NaN/Inf in the origin or direction, a zero
-    /// direction of either sign, NaN `t_min` or `t_max`, `t_min > t_max`) is **no hit**, in every
-    /// structure: the batch facade ([`crate::DynAccel`]) and brute force answer such rays
-    /// themselves, before any traversal, which is the exact reference's answer too. Embree's
-    /// answers to them are recorded as Embree gives them.
-    #[inline]
-    pub fn is_traceable(&self) -> bool {
-        self.org.is_finite()
-            && self.dir.is_finite()
-            && self.dir != Vec3::ZERO
             && self.t_min <= self.t_max
     }
 

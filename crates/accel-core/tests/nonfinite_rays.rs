@@ -1,7 +1,8 @@
-//! NaN/Inf input has one defined answer in every structure: a ray that is not traceable (NaN/Inf
-//! origin or direction, a zero direction, a NaN interval end, `t_min > t_max`) hits nothing, in
-//! closest-hit, any-hit and counted queries, without a panic or an endless loop; legal rays
-//! (`t_min = -inf`, `t_max = +inf`) in the same batch are answered bit for bit like brute force.
+//! NaN/Inf input has one defined answer in every structure, the exact reference's: a ray that is
+//! not well formed (NaN/Inf origin or direction, a zero direction, NaN or infinite `t_min`, NaN
+//! `t_max`, `t_min > t_max`) hits nothing, in closest-hit, any-hit and counted queries, without a
+//! panic or an endless loop; legal rays (`t_max = +inf`) in the same batch are answered bit for
+//! bit like brute force.
 
 use accel_core::rays::QueryKind;
 use accel_core::spec::{build_spec, structures};
@@ -47,7 +48,7 @@ fn bad_rays(base: &[Ray]) -> Vec<Ray> {
     let mut out = Vec::new();
     for (i, r) in base.iter().enumerate() {
         let a = i % 3;
-        let mut v = [*r; 13];
+        let mut v = [*r; 15];
         v[0].org[a] = nan;
         v[1].org[a] = inf;
         v[2].org[a] = -inf;
@@ -61,13 +62,15 @@ fn bad_rays(base: &[Ray]) -> Vec<Ray> {
         (v[10].t_min, v[10].t_max) = (2.0, 1.0);
         v[11].org = Vec3::splat(nan);
         v[12].dir = Vec3::new(nan, inf, -0.0);
+        v[13].t_min = -inf;
+        (v[14].t_min, v[14].t_max) = (inf, inf);
         out.extend(v);
     }
     out
 }
 
 #[test]
-fn untraceable_rays_hit_nothing_in_every_structure() {
+fn ill_formed_rays_hit_nothing_in_every_structure() {
     let case3 = accel_core::stress::generate("nonfinite:n=400", 3).unwrap();
     assert_eq!(case3.query, QueryKind::Closest);
     let scene3 = Arc::new(case3.scene.clone());
@@ -92,9 +95,13 @@ fn untraceable_rays_hit_nothing_in_every_structure() {
             (scene3.clone(), case3.rays.clone())
         };
         let bad = bad_rays(&base);
-        assert!(bad.iter().all(|r| !r.is_traceable()));
-        // Legal and untraceable rays mixed in one batch.
-        let mut rays: Vec<Ray> = base.iter().filter(|r| r.is_traceable()).copied().collect();
+        assert!(bad.iter().all(|r| !r.is_well_formed()));
+        // Legal and ill-formed rays mixed in one batch.
+        let mut rays: Vec<Ray> = base
+            .iter()
+            .filter(|r| r.is_well_formed())
+            .copied()
+            .collect();
         let legal = rays.len();
         rays.extend(bad);
         let rays = Arc::new(rays);
@@ -115,7 +122,7 @@ fn untraceable_rays_hit_nothing_in_every_structure() {
             for i in legal..rays.len() {
                 assert!(
                     c[i].is_none() && !y[i] && cc[i].is_none() && !cy[i],
-                    "{spec}: untraceable ray {} hit",
+                    "{spec}: ill-formed ray {} hit",
                     rays[i].to_hex()
                 );
             }
@@ -138,7 +145,7 @@ fn untraceable_rays_hit_nothing_in_every_structure() {
 }
 
 #[test]
-fn brute_force_answers_untraceable_rays_itself() {
+fn brute_force_answers_ill_formed_rays_itself() {
     use accel_core::structures::bruteforce::{BruteForce, BruteForceParams};
     use accel_core::{Accel, Build, KernelKind, MollerTrumbore, NoCounters, Watertight};
     let case = accel_core::stress::generate("nonfinite:n=100", 4).unwrap();

@@ -136,7 +136,7 @@ pub(crate) static GENERATORS: &[StressGenerator] = &[
     },
     StressGenerator {
         name: "nonfinite",
-        about: "NaN/Inf origins and directions, zero directions, NaN t_min/t_max, t_min > t_max (none may hit) beside legal rays with t_max = inf",
+        about: "NaN/Inf origins and directions, zero directions, NaN or infinite t_min, NaN t_max, t_min > t_max (none may hit: Ray::is_well_formed) beside legal rays with t_max = inf",
         keys: &[N_KEY, QUERY_KEY],
         build: nonfinite,
     },
@@ -969,8 +969,8 @@ fn nonfinite(p: &Params, seed: u64, name: &str) -> Result<Generated, StressError
                 10 => (r.t_min, r.t_max) = (2.0, 1.0),
                 11 => (r.t_min, r.t_max) = (INF, INF),
                 12 => r.org = Vec3::splat(nan),
-                // Legal: t_min = -inf, t_max = +inf, and unchanged controls.
                 13 => r.t_min = -INF,
+                // Legal controls, t_max = +inf.
                 _ => {}
             }
             r

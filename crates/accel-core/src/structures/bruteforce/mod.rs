@@ -70,9 +70,9 @@ impl<K: Kernel> Accel for BruteForce<K> {
         serde_json::json!({ "kernel": K::NAME })
     }
 
-    /// Untraceable rays ([`Ray::is_traceable`]) hit nothing, here too, not only in the facade.
+    /// Rays that are not well formed ([`Ray::is_well_formed`]) hit nothing, here too, not only in the facade.
     fn intersect<C: Counters>(&self, ray: &Ray, c: &mut C) -> Option<Hit> {
-        if !ray.is_traceable() {
+        if !ray.is_well_formed() {
             return None;
         }
         let pre = K::prepare(ray);
@@ -97,7 +97,7 @@ impl<K: Kernel> Accel for BruteForce<K> {
     }
 
     fn occluded<C: Counters>(&self, ray: &Ray, c: &mut C) -> bool {
-        if !ray.is_traceable() {
+        if !ray.is_well_formed() {
             return false;
         }
         let pre = K::prepare(ray);
