@@ -11,11 +11,11 @@ use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::Duration;
 
+/// Closest, any, counted closest, counted any.
+type AllAnswers = (Vec<Option<Hit>>, Vec<bool>, Vec<Option<Hit>>, Vec<bool>);
+
 /// Every answer of `a` to `rays`: closest, any, counted closest, counted any.
-fn answers(
-    a: &dyn DynAccel,
-    rays: &[Ray],
-) -> (Vec<Option<Hit>>, Vec<bool>, Vec<Option<Hit>>, Vec<bool>) {
+fn answers(a: &dyn DynAccel, rays: &[Ray]) -> AllAnswers {
     let n = rays.len();
     let (mut c, mut y, mut cc, mut cy) =
         (vec![None; n], vec![false; n], vec![None; n], vec![false; n]);
@@ -28,11 +28,7 @@ fn answers(
 }
 
 /// Trace on another thread and fail (instead of hanging) if it takes more than a minute.
-fn watched(
-    spec: String,
-    scene: Arc<Scene>,
-    rays: Arc<Vec<Ray>>,
-) -> (Vec<Option<Hit>>, Vec<bool>, Vec<Option<Hit>>, Vec<bool>) {
+fn watched(spec: String, scene: Arc<Scene>, rays: Arc<Vec<Ray>>) -> AllAnswers {
     let (tx, rx) = mpsc::channel();
     let s = spec.clone();
     std::thread::spawn(move || {

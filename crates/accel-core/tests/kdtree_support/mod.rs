@@ -725,4 +725,5 @@ where
 }
 
 /// The next f32 above / below `x` (shared with the library: [`accel_core::ulp`]).
+#[allow(unused_imports)] // not every test crate that includes this module uses them
 pub use accel_core::ulp::{next_down as down, next_up as up};
