@@ -4,12 +4,13 @@
 //! bit for bit against brute force with the same kernel.
 
 use crate::results;
+use crate::trace::Answers;
 use crate::validate::{init_threads, parse_quality};
 use accel_core::accel::{par_intersect, par_occluded};
-use accel_core::exact::{any_figures, closest_figures, ErrorFigures, Exact};
+use accel_core::exact::{ErrorFigures, Exact};
 use accel_core::rays::QueryKind;
 use accel_core::stress::{StressCase, DEFAULT_SUITE};
-use accel_core::{AccelSpec, BuildError, DynAccel, Hit, KernelKind, Ray, SpecError};
+use accel_core::{AccelSpec, BuildError, DynAccel, KernelKind, Ray, SpecError};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -128,13 +129,6 @@ struct StressReport {
     records: Vec<StressRecord>,
 }
 
-/// Answers of one tracer.
-#[derive(PartialEq)]
-enum Answers {
-    Closest(Vec<Option<Hit>>),
-    Any(Vec<bool>),
-}
-
 fn trace(accel: &dyn DynAccel, case: &StressCase) -> Answers {
     match case.query {
         QueryKind::Closest => Answers::Closest(par_intersect(accel, &case.rays)),
@@ -168,13 +162,13 @@ fn trace_caught(accel: &dyn DynAccel, case: &StressCase) -> Result<Answers, Stri
 }
 
 fn figures(case: &StressCase, ours: &Answers, exact: &Answers) -> ErrorFigures {
-    match (ours, exact) {
-        (Answers::Closest(o), Answers::Closest(e)) => {
-            closest_figures(&case.scene, &case.rays, case.origins.as_deref(), o, e)
-        }
-        (Answers::Any(o), Answers::Any(e)) => any_figures(&case.rays, o, e),
-        _ => unreachable!("both answer sets come from the same case"),
-    }
+    crate::trace::figures(
+        &case.scene,
+        &case.rays,
+        case.origins.as_deref(),
+        ours,
+        exact,
+    )
 }
 
 /// Rays whose answers differ bit for bit (t bits and primitive; any-hit: the flag), and the first.

@@ -89,11 +89,20 @@ pub fn compare(
 
 /// Error figures of `answers` against the exact reference's answers to the same rays.
 pub fn errors(scene: &Scene, rays: &RaySet, answers: &Answers, exact: &Answers) -> ErrorFigures {
+    figures(scene, &rays.rays, rays.origins.as_deref(), answers, exact)
+}
+
+/// [`errors`] for rays that are not a [`RaySet`] (e.g. a stress case), with their origins.
+pub fn figures(
+    scene: &Scene,
+    rays: &[Ray],
+    origins: Option<&[u32]>,
+    answers: &Answers,
+    exact: &Answers,
+) -> ErrorFigures {
     match (answers, exact) {
-        (Answers::Any(o), Answers::Any(e)) => any_figures(&rays.rays, o, e),
-        (Answers::Closest(o), Answers::Closest(e)) => {
-            closest_figures(scene, &rays.rays, rays.origins.as_deref(), o, e)
-        }
-        _ => unreachable!("both answer sets come from the same ray set"),
+        (Answers::Any(o), Answers::Any(e)) => any_figures(rays, o, e),
+        (Answers::Closest(o), Answers::Closest(e)) => closest_figures(scene, rays, origins, o, e),
+        _ => unreachable!("both answer sets come from the same rays"),
     }
 }
