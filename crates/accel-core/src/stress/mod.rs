@@ -79,7 +79,7 @@ pub enum StressError {
         valid: String,
     },
     /// Malformed spec, unknown key or bad value (the message names the case and the valid keys).
-    #[error("{0}")]
+    #[error(transparent)]
     Spec(#[from] SpecError),
     /// The generated mesh was rejected.
     #[error(transparent)]
