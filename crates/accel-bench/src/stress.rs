@@ -681,3 +681,112 @@ pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec
     }
     Ok((md, vec![path]))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use accel_core::{Hit, Vec3};
+
+    #[test]
+    fn mismatches_compare_t_bits_and_primitive() {
+        let r = Ray::new(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY);
+        let h = |t: f32, prim: u32| {
+            Some(Hit {
+                t,
+                prim,
+                u: 0.0,
+                v: 0.0,
+            })
+        };
+        let a = Answers::Closest(vec![h(1.0, 0), h(1.0, 1), None, h(2.0, 3)]);
+        let b = Answers::Closest(vec![
+            Some(Hit {
+                t: 1.0,
+                prim: 0,
+                u: 0.5,
+                v: 0.5,
+            }), // u, v do not count
+            h(1.0, 2),
+            None,
+            h(f32::from_bits(2.0f32.to_bits() + 1), 3),
+        ]);
+        let (n, first) = mismatches(&[r; 4], &a, &b);
+        assert_eq!(n, 2);
+        assert!(first.unwrap().starts_with("ray 1:"));
+        let (n, _) = mismatches(
+            &[r; 2],
+            &Answers::Any(vec![true, false]),
+            &Answers::Any(vec![true, true]),
+        );
+        assert_eq!(n, 1);
+    }
+
+    #[test]
+    fn default_tracers_cover_both_kernels() {
+        let a = default_accels();
+        for s in ["kdtree", "grid", "rgrid", "octree", "bruteforce"] {
+            for k in ["mt", "watertight"] {
+                assert!(a.contains(&format!("{s}:kernel={k}")), "{s} {k}: {a:?}");
+            }
+        }
+        assert!(a.contains(&"quadtree".to_string()));
+    }
+
+    #[test]
+    fn draws_heatmap_and_table() {
+        let f = ErrorFigures {
+            rays: 10,
+            exact_hits: 5,
+            false_miss: 1,
+            ..Default::default()
+        };
+        let rec = |tracer: &str,
+                   figures: Option<ErrorFigures>,
+                   panicked: Option<&str>,
+                   bf: Option<u64>| StressRecord {
+            case: "tiny".into(),
+            tracer: tracer.into(),
+            kernel: None,
+            skipped: figures
+                .is_none()
+                .then(|| "n/a".to_string())
+                .filter(|_| panicked.is_none()),
+            panicked: panicked.map(str::to_string),
+            figures,
+            bruteforce_mismatches: bf,
+            first_mismatch: None,
+            build_seconds: 0.0,
+            trace_seconds: 0.0,
+        };
+        let v = serde_json::json!({
+            "kind": "stress",
+            "config": {"seed": 3},
+            "machine": {"cpu": "test", "git_revision": "abc", "date": "now"},
+            "embree": null,
+            "cases": [CaseRecord { name: "tiny".into(), about: "x".into(), triangles: 1, scene_hash: "0".into(),
+                rays: 10, query: "closest".into(), secondary_rays: 0, exact_hits: 5, exact_seconds: 0.0 }],
+            "records": [
+                rec("kdtree:kernel=mt", Some(f.clone()), None, Some(2)),
+                rec("grid:kernel=mt", None, Some("index out of bounds"), None),
+                rec("quadtree", None, None, None),
+            ],
+        });
+        let dir = tempfile::tempdir().unwrap();
+        let (md, files) = draw(&v, dir.path()).unwrap();
+        assert!(files[0].exists());
+        let svg = std::fs::read_to_string(&files[0]).unwrap();
+        assert!(
+            svg.contains("tiny") && svg.contains("10.00%") && svg.contains("panic"),
+            "{svg}"
+        );
+        assert!(
+            md.contains("| tiny | `kdtree:kernel=mt` | 10 | 5 | 1 | 0 | 0 |"),
+            "{md}"
+        );
+        assert!(md.contains("panicked: index out of bounds"), "{md}");
+        assert!(
+            md.contains("Not applicable to any case (3-D meshes): quadtree"),
+            "{md}"
+        );
+    }
+}
