@@ -111,4 +111,8 @@ fn list_structures() {
         "  {:<12} Intel Embree 4 (robust mode), reference only",
         "embree-robust"
     );
+    println!(
+        "  {:<12} exact arithmetic (closed triangles, exact t rounded to f32), reference only: validate/run --exact",
+        "exact"
+    );
 }

@@ -424,12 +424,13 @@ fn errors_table(s: &mut String, v: &Value) {
             "–".into()
         };
         format!(
-            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
+            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
             n("rays"),
             n("false_miss"),
             n("false_hit"),
             n("wrong_prim"),
             n("invalid_hit"),
+            n("t_outside"),
             self_hit,
             e["ulp_mean"].as_f64().unwrap_or(f64::NAN),
             n("ulp_p99"),
@@ -462,15 +463,15 @@ fn errors_table(s: &mut String, v: &Value) {
     let _ = writeln!(s, "\n## Errors against the exact reference\n");
     let _ = writeln!(
         s,
-        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all); invalid hits name a triangle the ray does not hit in its interval; self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
+        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all); invalid hits name a triangle the ray does not hit in its interval (t outside: the line crosses it, but at an exact t outside the interval); self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
     );
     let _ = writeln!(
         s,
-        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | invalid | self-hit | mean ULP | p99 ULP | max ULP |"
+        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | invalid | t outside | self-hit | mean ULP | p99 ULP | max ULP |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for l in lines {
         let _ = writeln!(s, "{l}");

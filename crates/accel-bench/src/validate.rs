@@ -377,12 +377,13 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
 /// Print the error figures against the exact reference.
 pub fn print_errors(rows: &[ExactErrors]) {
     println!(
-        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>8}",
+        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8} {:>8}",
         "errors vs exact",
         "false_miss",
         "false_hit",
         "wrong_prim",
         "invalid",
+        "t_outside",
         "self_hit",
         "ulp_mean",
         "ulp_p99",
@@ -396,12 +397,13 @@ pub fn print_errors(rows: &[ExactErrors]) {
             "-".into()
         };
         println!(
-            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9.3} {:>8} {:>8}",
+            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9.3} {:>8} {:>8}",
             r.tracer,
             f.false_miss,
             f.false_hit,
             f.wrong_prim,
             f.invalid_hit,
+            f.t_outside,
             self_hit,
             f.ulp_mean,
             f.ulp_p99,

@@ -64,6 +64,7 @@ fn validate_exact_reports_errors_of_every_tracer() {
         );
     }
     // The acceptance: no kd-tree hit whose exact t lies outside the ray's interval.
+    assert_eq!(errors[0]["figures"]["t_outside"], 0);
     assert_eq!(errors[0]["figures"]["self_hit"], 0);
 }
 

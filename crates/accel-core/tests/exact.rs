@@ -298,6 +298,10 @@ fn error_figures_count_what_they_name() {
         (5, 4, 1, 1, 1)
     );
     assert_eq!((f.invalid_hit, f.secondary_rays, f.self_hit), (1, 1, 1));
+    assert_eq!(
+        f.t_outside, 0,
+        "the ray from (2, 2) does not cross t0 at all"
+    );
     assert_eq!((f.ulp_max, f.ulp_p99), (1 << 23, 1 << 23));
     assert!((f.ulp_mean - (0.0 + 8388608.0 + 1.0) / 3.0).abs() < 1e-9);
     assert!((f.error_rate - 3.0 / 5.0).abs() < 1e-12);

@@ -12,7 +12,7 @@
 //!
 //! Any-hit queries have false misses and false hits only.
 
-use crate::exact::{exact_hit, Exact};
+use crate::exact::{exact_hit, exact_line_t, Exact};
 use crate::geom::{Hit, Ray};
 use crate::scene::Scene;
 use crate::ulp::ulp_distance;
@@ -36,6 +36,8 @@ pub struct ErrorFigures {
     pub wrong_prim: u64,
     /// The tracer's triangle is not hit by the ray in its interval at all (closest-hit only).
     pub invalid_hit: u64,
+    /// Invalid hits whose triangle the ray's line crosses at an exact t outside the interval.
+    pub t_outside: u64,
     /// Rays that leave from a triangle (secondary rays with a known origin).
     pub secondary_rays: u64,
     /// Invalid hits on the triangle the ray leaves from.
@@ -82,6 +84,7 @@ impl ErrorFigures {
             && self.false_hit == 0
             && self.wrong_prim == 0
             && self.invalid_hit == 0
+            && self.t_outside == 0
             && self.ulp_max == 0
     }
 }
@@ -124,6 +127,11 @@ pub fn closest_figures(
             && exact_hit(ray, &scene.triangle(h.prim as usize)).is_some();
         if !valid {
             f.invalid_hit += 1;
+            if (h.prim as usize) < scene.num_triangles()
+                && exact_line_t(ray, &scene.triangle(h.prim as usize)).is_some()
+            {
+                f.t_outside += 1;
+            }
             if h.prim == origin {
                 f.self_hit += 1;
             }
