@@ -255,7 +255,11 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         let t0 = Instant::now();
         let ex = accel_core::exact::Exact::new(scene.clone());
         let exact = trace::answers(&ex, &rays, "exact");
-        eprintln!("exact reference in {:.3} s", t0.elapsed().as_secs_f64());
+        let (pairs, exact_calls) = ex.decisions();
+        eprintln!(
+            "exact reference in {:.3} s ({pairs} ray/triangle pairs, {exact_calls} decided by exact arithmetic)",
+            t0.elapsed().as_secs_f64()
+        );
         errors.push(ExactErrors {
             tracer: a.accel.clone(),
             figures: trace::errors(&scene, &rays, &ours, &exact),

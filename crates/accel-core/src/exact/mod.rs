@@ -46,6 +46,7 @@ use crate::geom::{Aabb, Hit, Ray};
 use crate::scene::Scene;
 use arith::{filter, Filtered, RayF64};
 use glam::{DVec3, Vec3};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 /// Most triangles in a leaf of the culling hierarchy.
@@ -68,6 +69,9 @@ pub struct Exact {
     nodes: Vec<Node>,
     order: Vec<u32>,
     depth: u32,
+    /// (ray, triangle) pairs tested, and exact-arithmetic evaluations among all queries so far.
+    pairs: AtomicU64,
+    exact_calls: AtomicU64,
 }
 
 /// A hit found by the filter or the exact path, while resolving a ray's closest hit.
@@ -81,7 +85,7 @@ struct Cand {
 }
 
 /// One (ray, triangle) decision: `None` for a certain miss.
-fn decide(ray: &Ray, rf: &RayF64, tri: &[Vec3; 3], prim: u32) -> Option<Cand> {
+fn decide(ray: &Ray, rf: &RayF64, tri: &[Vec3; 3], prim: u32, exact: &mut u64) -> Option<Cand> {
     match filter(rf, tri) {
         Filtered::Miss => None,
         Filtered::Hit { lo, hi, t, u, v } => Some(Cand {
@@ -93,6 +97,7 @@ fn decide(ray: &Ray, rf: &RayF64, tri: &[Vec3; 3], prim: u32) -> Option<Cand> {
             v,
         }),
         Filtered::Unsure => {
+            *exact += 1;
             let h = exact_hit(ray, tri)?;
             // The exact t* is known: enclose it tightly.
             let x = h.t_exact.to_f64().value();
@@ -124,14 +129,17 @@ fn next_down(x: f64) -> f64 {
 }
 
 /// Pick the exact closest hit among candidates: the smallest exact `t*`, then the lowest id.
-fn resolve(ray: &Ray, tris: &[[Vec3; 3]], cands: &mut [Cand]) -> Option<Hit> {
+fn resolve(ray: &Ray, tris: &[[Vec3; 3]], cands: &mut [Cand], exact: &mut u64) -> Option<Hit> {
     let best_hi = cands.iter().map(|c| c.hi).fold(f64::INFINITY, f64::min);
     let mut contenders: Vec<&mut Cand> = cands.iter_mut().filter(|c| c.lo <= best_hi).collect();
     if contenders.len() == 1 {
         let c = &mut contenders[0];
         let t = match c.t {
             Some(t) => t,
-            None => exact_hit(ray, &tris[c.prim as usize])?.t,
+            None => {
+                *exact += 1;
+                exact_hit(ray, &tris[c.prim as usize])?.t
+            }
         };
         return Some(Hit {
             t,
@@ -143,6 +151,7 @@ fn resolve(ray: &Ray, tris: &[[Vec3; 3]], cands: &mut [Cand]) -> Option<Hit> {
     // Overlapping enclosures: decide by the exact t*.
     let mut best: Option<(dashu_ratio::RBig, Hit)> = None;
     for c in contenders {
+        *exact += 1;
         let Some(h) = exact_hit(ray, &tris[c.prim as usize]) else {
             continue;
         };
@@ -215,7 +224,18 @@ impl Exact {
             nodes,
             order,
             depth,
+            pairs: AtomicU64::new(0),
+            exact_calls: AtomicU64::new(0),
         }
+    }
+
+    /// `(pairs, exact)`: (ray, triangle) pairs tested by closest-hit queries so far, and how many
+    /// exact-arithmetic evaluations they needed (the filter decided the rest).
+    pub fn decisions(&self) -> (u64, u64) {
+        (
+            self.pairs.load(Ordering::Relaxed),
+            self.exact_calls.load(Ordering::Relaxed),
+        )
     }
 
     /// The scene it was built over.
@@ -238,6 +258,7 @@ impl Exact {
             return None;
         }
         let rf = RayF64::new(ray);
+        let (mut tested, mut exact) = (0u64, 0u64);
         let mut cands: Vec<Cand> = Vec::new();
         let mut best_hi = f64::INFINITY;
         let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
@@ -253,7 +274,8 @@ impl Exact {
                 c.leaf();
                 for &p in &self.order[n.first as usize..(n.first + n.count) as usize] {
                     c.prim();
-                    if let Some(k) = decide(ray, &rf, &self.tris[p as usize], p) {
+                    tested += 1;
+                    if let Some(k) = decide(ray, &rf, &self.tris[p as usize], p, &mut exact) {
                         best_hi = best_hi.min(k.hi);
                         cands.push(k);
                     }
@@ -281,7 +303,10 @@ impl Exact {
             }
         }
         cands.retain(|k| k.lo <= best_hi);
-        resolve(ray, &self.tris, &mut cands)
+        let hit = resolve(ray, &self.tris, &mut cands, &mut exact);
+        self.pairs.fetch_add(tested, Ordering::Relaxed);
+        self.exact_calls.fetch_add(exact, Ordering::Relaxed);
+        hit
     }
 
     fn any_counted<C: Counters>(&self, ray: &Ray, c: &mut C) -> bool {
