@@ -323,17 +323,40 @@ fn time_vs_error(v: &Value, rows: &[Row], machine: &str, path: &Path) -> Result<
             .x_desc("single-thread trace time / Embree fast (log)")
             .y_desc(*ydesc)
             .draw()?;
-        for (si, tracer) in tracers.iter().enumerate() {
+        let ours: Vec<&&str> = tracers
+            .iter()
+            .filter(|t| !t.starts_with("embree"))
+            .collect();
+        for (si, tracer) in ours.iter().enumerate() {
             let color = COLORS[si % COLORS.len()];
             let series = finite
                 .iter()
-                .filter(|p| p.tracer == *tracer && p.y[k].is_finite())
+                .filter(|p| p.tracer == ***tracer && p.y[k].is_finite())
                 .map(|p| Circle::new((p.time_ratio, p.y[k]), 4, color.filled()));
             let drawn = chart.draw_series(series)?;
             if k == 0 {
                 drawn
                     .label(tracer.to_string())
                     .legend(move |(x, y)| Circle::new((x + 5, y), 4, color.filled()));
+            }
+        }
+        // Embree's own modes: black and grey triangles, so they never share a colour with ours.
+        for (mode, color) in [
+            ("embree", BLACK),
+            ("embree-robust", RGBColor(110, 110, 110)),
+        ] {
+            if !tracers.contains(&mode) {
+                continue;
+            }
+            let series = finite
+                .iter()
+                .filter(|p| p.tracer == mode && p.y[k].is_finite())
+                .map(|p| TriangleMarker::new((p.time_ratio, p.y[k]), 5, color.filled()));
+            let drawn = chart.draw_series(series)?;
+            if k == 0 {
+                drawn
+                    .label(mode)
+                    .legend(move |(x, y)| TriangleMarker::new((x + 5, y), 5, color.filled()));
             }
         }
         if k == 0 {
