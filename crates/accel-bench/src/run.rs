@@ -65,11 +65,15 @@ pub struct RunArgs {
     pub exact: bool,
 }
 
+/// Every registered structure with its defaults, plus brute force and the kd-tree with the
+/// Möller–Trumbore kernel, so the error figures against exact compare the two kernels.
 fn default_accels() -> Vec<String> {
-    accel_core::spec::structures()
+    let mut v: Vec<String> = accel_core::spec::structures()
         .iter()
         .map(|s| s.name.to_string())
-        .collect()
+        .collect();
+    v.extend(["bruteforce:kernel=mt".to_string(), "kdtree:kernel=mt".into()]);
+    v
 }
 
 /// A structure built for a scene, or why it was skipped.
