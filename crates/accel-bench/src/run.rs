@@ -72,7 +72,10 @@ fn default_accels() -> Vec<String> {
         .iter()
         .map(|s| s.name.to_string())
         .collect();
-    v.extend(["bruteforce:kernel=mt".to_string(), "kdtree:kernel=mt".into()]);
+    v.extend([
+        "bruteforce:kernel=mt".to_string(),
+        "kdtree:kernel=mt".into(),
+    ]);
     v
 }
 
