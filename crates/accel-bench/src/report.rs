@@ -327,17 +327,40 @@ fn time_vs_error(v: &Value, rows: &[Row], machine: &str, path: &Path) -> Result<
             .x_desc("single-thread trace time / Embree fast (log)")
             .y_desc(*ydesc)
             .draw()?;
-        for (si, tracer) in tracers.iter().enumerate() {
+        let ours: Vec<&&str> = tracers
+            .iter()
+            .filter(|t| !t.starts_with("embree"))
+            .collect();
+        for (si, tracer) in ours.iter().enumerate() {
             let color = COLORS[si % COLORS.len()];
             let series = finite
                 .iter()
-                .filter(|p| p.tracer == *tracer && p.y[k].is_finite())
+                .filter(|p| p.tracer == ***tracer && p.y[k].is_finite())
                 .map(|p| Circle::new((p.time_ratio, p.y[k]), 4, color.filled()));
             let drawn = chart.draw_series(series)?;
             if k == 0 {
                 drawn
                     .label(tracer.to_string())
                     .legend(move |(x, y)| Circle::new((x + 5, y), 4, color.filled()));
+            }
+        }
+        // Embree's own modes: black and grey triangles, so they never share a colour with ours.
+        for (mode, color) in [
+            ("embree", BLACK),
+            ("embree-robust", RGBColor(110, 110, 110)),
+        ] {
+            if !tracers.contains(&mode) {
+                continue;
+            }
+            let series = finite
+                .iter()
+                .filter(|p| p.tracer == mode && p.y[k].is_finite())
+                .map(|p| TriangleMarker::new((p.time_ratio, p.y[k]), 5, color.filled()));
+            let drawn = chart.draw_series(series)?;
+            if k == 0 {
+                drawn
+                    .label(mode)
+                    .legend(move |(x, y)| TriangleMarker::new((x + 5, y), 5, color.filled()));
             }
         }
         if k == 0 {
@@ -428,12 +451,13 @@ fn errors_table(s: &mut String, v: &Value) {
             "–".into()
         };
         format!(
-            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
+            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
             n("rays"),
             n("false_miss"),
             n("false_hit"),
             n("wrong_prim"),
             n("invalid_hit"),
+            n("t_outside"),
             self_hit,
             e["ulp_mean"].as_f64().unwrap_or(f64::NAN),
             n("ulp_p99"),
@@ -466,15 +490,15 @@ fn errors_table(s: &mut String, v: &Value) {
     let _ = writeln!(s, "\n## Errors against the exact reference\n");
     let _ = writeln!(
         s,
-        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all); invalid hits name a triangle the ray does not hit in its interval; self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
+        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all); invalid hits name a triangle the ray does not hit in its interval (t outside: the line crosses it, but at an exact t outside the interval); self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
     );
     let _ = writeln!(
         s,
-        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | invalid | self-hit | mean ULP | p99 ULP | max ULP |"
+        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | invalid | t outside | self-hit | mean ULP | p99 ULP | max ULP |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for l in lines {
         let _ = writeln!(s, "{l}");

@@ -255,7 +255,11 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         let t0 = Instant::now();
         let ex = accel_core::exact::Exact::new(scene.clone());
         let exact = trace::answers(&ex, &rays, "exact");
-        eprintln!("exact reference in {:.3} s", t0.elapsed().as_secs_f64());
+        let (pairs, exact_calls) = ex.decisions();
+        eprintln!(
+            "exact reference in {:.3} s ({pairs} ray/triangle pairs, {exact_calls} decided by exact arithmetic)",
+            t0.elapsed().as_secs_f64()
+        );
         errors.push(ExactErrors {
             tracer: a.accel.clone(),
             figures: trace::errors(&scene, &rays, &ours, &exact),
@@ -377,12 +381,13 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
 /// Print the error figures against the exact reference.
 pub fn print_errors(rows: &[ExactErrors]) {
     println!(
-        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>8}",
+        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8} {:>8}",
         "errors vs exact",
         "false_miss",
         "false_hit",
         "wrong_prim",
         "invalid",
+        "t_outside",
         "self_hit",
         "ulp_mean",
         "ulp_p99",
@@ -396,12 +401,13 @@ pub fn print_errors(rows: &[ExactErrors]) {
             "-".into()
         };
         println!(
-            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9.3} {:>8} {:>8}",
+            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9.3} {:>8} {:>8}",
             r.tracer,
             f.false_miss,
             f.false_hit,
             f.wrong_prim,
             f.invalid_hit,
+            f.t_outside,
             self_hit,
             f.ulp_mean,
             f.ulp_p99,
