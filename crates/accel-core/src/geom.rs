@@ -27,16 +27,24 @@ impl Ray {
         }
     }
 
+    /// The smallest largest-component magnitude of a direction the harness traces: 2⁻⁶⁴
+    /// (5.4e-20). Below it the traversals' margins (`κ_abs·L/|d|∞`) and the reciprocals of the
+    /// components overflow f32 (an all-denormal direction has `1/dᵢ = inf` on every axis, as if it
+    /// did not move), while any hit would lie at t > 2⁶⁴ times its distance. Above it, a component
+    /// whose reciprocal overflows (|dᵢ| < 2⁻¹²⁸) moves less than 2⁻⁶⁴·L along its axis over the
+    /// whole scene, which the traversals' spatial slabs and fat cells (κ·L, κ = 2⁻²⁰) cover.
+    pub const MIN_DIRECTION: f32 = 5.421_011e-20;
+
     /// The point at parameter `t`.
     pub fn at(&self, t: f32) -> Vec3 {
         self.org + self.dir * t
     }
 
-    /// Whether every component is finite (`t_max` may be `+inf`), the direction is not zero and
-    /// the interval is ordered.
+    /// Whether every component is finite (`t_max` may be `+inf`), the direction's largest
+    /// component is at least [`Ray::MIN_DIRECTION`] in magnitude and the interval is ordered.
     ///
-    /// The harness's one answer for every other ray (NaN/Inf in the origin or direction, a zero
-    /// direction of either sign, a NaN or infinite `t_min`, a NaN `t_max`, `t_min > t_max`) is
+    /// The harness's one answer for every other ray (NaN/Inf in the origin or direction, a zero or
+    /// vanishing direction of either sign, a NaN or infinite `t_min`, a NaN `t_max`, `t_min > t_max`) is
     /// **no hit**, the exact reference's answer ([`crate::exact`]), in every structure: the batch
     /// facade ([`crate::DynAccel`]) and brute force answer such rays themselves, before any
     /// traversal. Embree's answers to them are recorded as Embree gives them.
@@ -44,7 +52,7 @@ impl Ray {
     pub fn is_well_formed(&self) -> bool {
         self.org.is_finite()
             && self.dir.is_finite()
-            && self.dir != Vec3::ZERO
+            && self.dir.abs().max_element() >= Self::MIN_DIRECTION
             && self.t_min.is_finite()
             && !self.t_max.is_nan()
             && self.t_min <= self.t_max

@@ -6,7 +6,7 @@
 //! No expression is contracted to FMA (Rust never fuses `a*b - c*d` on its own).
 
 use crate::geom::Ray;
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// A ray/triangle test with per-ray precomputation.
@@ -101,12 +101,8 @@ impl Kernel for MollerTrumbore {
         }
         // The distance from the f64 plane equation, not `e2·q / det`: on slivers the f32 `det`
         // and `q` cancel and can even flip the sign of t (see [`plane_t`]).
-        let t = plane_t(tri, p.org, p.dir)?;
-        if t >= t_min && t <= t_max {
-            Some((t, u, v))
-        } else {
-            None
-        }
+        let t = plane_hit(tri, p.org, p.dir, t_min, t_max)?;
+        Some((t, u, v))
     }
 }
 
@@ -127,6 +123,12 @@ impl Kernel for MollerTrumbore {
 /// unless the exact hit lies within that bound of the interval's end.
 #[inline]
 pub fn plane_t(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<f32> {
+    plane_t_normal(tri, org, dir).map(|(t, _)| t)
+}
+
+/// [`plane_t`] and the f64 normal `(v1 − v0) × (v2 − v0)` it used.
+#[inline]
+fn plane_t_normal(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<(f32, DVec3)> {
     let v0 = tri[0].as_dvec3();
     let e1 = tri[1].as_dvec3() - v0;
     let e2 = tri[2].as_dvec3() - v0;
@@ -136,7 +138,54 @@ pub fn plane_t(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<f32> {
         return None;
     }
     let t = (n.dot(v0 - org.as_dvec3()) / den) as f32;
-    t.is_finite().then_some(t)
+    t.is_finite().then_some((t, n))
+}
+
+/// Relative distance, in units of `max |vertex − origin|∞`, by which a kernel's hit point may lie
+/// outside its triangle: 2⁻²² (four f32 ulps).
+pub const HIT_SLACK: f64 = 1.0 / 4_194_304.0;
+
+/// The distance `t` of an accepted hit, from the f64 plane equation ([`plane_t`]), provided the
+/// point `o + t·d` lies within `HIT_SLACK · max|vᵢ − o|∞` of the closed triangle (in its plane),
+/// else `None`.
+///
+/// Why the proximity test: the edge tests run in f32 and the distance in f64, so for a ray grazing
+/// the plane the two disagree — the f32 tests in effect intersect a slightly different ray, whose
+/// crossing of the plane can lie far along the ray from the one the f64 `t` gives. Such a "hit"
+/// names a point nowhere near its triangle, which no spatial structure can find in the cells the
+/// triangle occupies (the stress suite's grazing rays had one). Every accepted hit point is
+/// therefore within `HIT_SLACK·max|vᵢ − o|∞` (a few ulps of the kernel's own coordinates) of its
+/// triangle — the bound the traversals' spatial slack is built on. Ordinary hits pass: the f32
+/// edge tests err by about an ulp of `|vᵢ − o|`, and rounding `t` to f32 moves the point by half an
+/// ulp of `|p − o|` along the ray. The test is in f64 on the accepted hit only (edge functions
+/// `((vⱼ − vᵢ) × (p − vᵢ))·n` against the tolerance times `|vⱼ − vᵢ|·|n|`, compared squared).
+///
+/// Only a `t` in `[t_min, t_max]` is returned (tested before the proximity test).
+#[inline]
+pub fn plane_hit(tri: &[Vec3; 3], org: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
+    let (t, n) = plane_t_normal(tri, org, dir)?;
+    if !(t >= t_min && t <= t_max) {
+        return None;
+    }
+    let o = org.as_dvec3();
+    let p = o + dir.as_dvec3() * t as f64;
+    let v = tri.map(|x| x.as_dvec3());
+    let reach = v
+        .iter()
+        .map(|x| (*x - o).abs().max_element())
+        .fold(0.0, f64::max);
+    let tol = HIT_SLACK * reach;
+    let nn = n.length_squared();
+    for i in 0..3 {
+        let (a, b) = (v[i], v[(i + 1) % 3]);
+        let e = b - a;
+        let s = e.cross(p - a).dot(n);
+        // Outside this edge by more than `tol`: s < 0 and s² > tol²·|e|²·|n|².
+        if s < 0.0 && s * s > tol * tol * e.length_squared() * nn {
+            return None;
+        }
+    }
+    Some(t)
 }
 
 /// Woop, Benthin & Wald 2013, "Watertight ray/triangle intersection": no ray passes between two
@@ -223,13 +272,9 @@ impl Kernel for Watertight {
         // sum cancels catastrophically (0.6 % error seen on the conference scene). The plane
         // equation is evaluated in f64 ([`plane_t`]): in f32 the normal of a thin sliver is only
         // good to ~ε/sin θ and put hits behind the origin at t > 0 (issue #7's sliver soup).
-        let t = plane_t(tri, p.org, p.dir)?;
-        if t >= t_min && t <= t_max {
-            let rcp = 1.0 / det;
-            Some((t, v * rcp, w * rcp))
-        } else {
-            None
-        }
+        let t = plane_hit(tri, p.org, p.dir, t_min, t_max)?;
+        let rcp = 1.0 / det;
+        Some((t, v * rcp, w * rcp))
     }
 }
 

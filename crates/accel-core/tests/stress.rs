@@ -113,3 +113,47 @@ fn watertight_closed_spheres_do_not_leak_in_any_structure() {
         }
     }
 }
+
+/// The two cases that found bit-exact mismatches: all-denormal directions (infinite reciprocals and
+/// margins; now below `Ray::MIN_DIRECTION` and answered "no hit" everywhere, while the smallest
+/// legal directions are traced) and grazing rays (the f32 edge tests and the f64 t named a point
+/// far from its triangle, until `kernel::plane_hit`'s proximity test). Every structure, both
+/// kernels, matches brute force bit for bit on them.
+#[test]
+fn denormal_and_grazing_rays_match_brute_force_in_every_structure() {
+    use accel_core::Hit;
+    let key = |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.prim));
+    for case in ["denormal", "grazing"] {
+        let c = generate(case, 1).unwrap();
+        let scene = Arc::new(c.scene.clone());
+        let legal = c.rays.iter().filter(|r| r.is_well_formed()).count();
+        assert!(legal > c.rays.len() / 2, "{case}: most rays are traced");
+        for kernel in ["mt", "watertight"] {
+            let brute = build_spec(
+                &format!("bruteforce:kernel={kernel}").parse().unwrap(),
+                scene.clone(),
+            )
+            .unwrap();
+            let mut want = vec![None; c.rays.len()];
+            brute.intersect_batch(&c.rays, &mut want);
+            for s in structures()
+                .iter()
+                .filter(|s| s.keys.iter().any(|(k, _)| *k == "kernel"))
+            {
+                let spec = format!("{}:kernel={kernel}", s.name);
+                let a = build_spec(&spec.parse().unwrap(), scene.clone()).unwrap();
+                let mut got = vec![None; c.rays.len()];
+                a.intersect_batch(&c.rays, &mut got);
+                let bad: Vec<String> = c
+                    .rays
+                    .iter()
+                    .zip(got.iter().zip(&want))
+                    .filter(|(_, (g, w))| key(g) != key(w))
+                    .take(3)
+                    .map(|(r, (g, w))| format!("{} got {g:?} want {w:?}", r.to_hex()))
+                    .collect();
+                assert!(bad.is_empty(), "{case} {spec}: {bad:?}");
+            }
+        }
+    }
+}

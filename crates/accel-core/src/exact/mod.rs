@@ -12,7 +12,7 @@
 //! - the reported `t` is `t*` rounded to nearest f32 (ties to even); the closest hit is the one
 //!   with the smallest exact `t*`, and among equal exact `t*` the lowest primitive id; `u`, `v`
 //!   are the barycentric weights of vertices 1 and 2, rounded (not exact);
-//! - a ray with a NaN or infinite origin or direction component, a zero direction, a NaN bound or
+//! - a ray with a NaN or infinite origin or direction component, a direction whose largest component is below 2⁻⁶⁴, a NaN bound or
 //!   a non-finite `t_min`, a NaN `t_max` or `t_min > t_max` hits nothing (`Ray::is_well_formed`); a hit whose `t*` rounds beyond the largest
 //!   f32 is not reported.
 //!

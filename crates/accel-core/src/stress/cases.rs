@@ -130,7 +130,7 @@ pub(crate) static GENERATORS: &[StressGenerator] = &[
     },
     StressGenerator {
         name: "denormal",
-        about: "directions with denormal components (one, two or all three), +-0 and ordinary ones mixed; all-denormal directions put hits near t = 1e38 or beyond f32",
+        about: "directions with denormal components (one, two or all three), +-0 and ordinary ones mixed; all-denormal ones are below Ray::MIN_DIRECTION (no hit anywhere), the smallest legal ones (largest component just above 2^-64) put hits near t = 1e19",
         keys: &[N_KEY],
         build: denormal,
     },
@@ -925,8 +925,13 @@ fn denormal(p: &Params, seed: u64, name: &str) -> Result<Generated, StressError>
             let mut d = Vec3::ZERO;
             let big = rng.gen_range(0..3);
             for a in 0..3 {
-                d[a] = match (i % 4, a == big) {
-                    (3, _) => den(&mut rng), // all three denormal
+                d[a] = match (i % 5, a == big) {
+                    // All three denormal: below Ray::MIN_DIRECTION, so no hit anywhere.
+                    (3, _) => den(&mut rng),
+                    // The smallest legal directions: the largest component just above 2^-64,
+                    // the others denormal (their reciprocals overflow to inf).
+                    (4, true) => signed(&mut rng, |r| r.gen_range(0.5..1.0) * 2f32.powi(-63)),
+                    (4, false) => den(&mut rng),
                     (_, true) => ordinary(&mut rng),
                     (0, false) => den(&mut rng), // one ordinary, two denormal
                     (1, false) if a == (big + 1) % 3 => den(&mut rng),

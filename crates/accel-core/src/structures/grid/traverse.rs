@@ -413,6 +413,11 @@ fn run<K: Kernel, C: Counters, const MB: bool, const HIER: bool, const ANY: bool
     ray: &Ray,
     c: &mut C,
 ) -> Option<(f32, u32, f32, f32)> {
+    // The DDA needs finite reciprocals and margins: rays that are not well formed hit nothing
+    // (the facade answers them already; this keeps direct `Accel` calls from stepping out of range).
+    if !ray.is_well_formed() {
+        return None;
+    }
     let r = GridRay::new::<K>(ray, &g.bounds)?;
     let root = g.levels.first()?;
     if g.index.is_empty() {

@@ -28,12 +28,15 @@
 //!   an ulp), and the traversed interval is `[t_min, t_max]` widened by it (a hit at `t_max` whose
 //!   exact point lies just past it is still found). The bound is for the watertight kernel;
 //!   Möller–Trumbore's error grows for grazing rays and is only covered in practice.
-//! - **Spatial slack of the kernel.** The watertight test decides inside/outside on sheared
-//!   coordinates rounded to f32, so an accepted ray may pass up to ~3 ulps of |vertex − origin|
-//!   beside the triangle, and its plane-equation `t` then lies on the far side of a plane the
-//!   triangle only touches. For a ray nearly parallel to that plane this is a large error in `t`
+//! - **Spatial slack of the kernel.** The kernels decide inside/outside in f32 (the watertight
+//!   test on sheared coordinates), so an accepted hit point may lie beside the triangle — by at most
+//!   `HIT_SLACK·max|vertex − origin|∞` = 2⁻²²·that, which the kernels enforce with an f64 proximity
+//!   test ([`crate::kernel::plane_hit`]; without it a grazing ray's f32 edge tests and f64 `t`
+//!   could name a point far from the triangle) — and its plane-equation `t` then lies on the far
+//!   side of a plane the triangle only touches. For a ray nearly parallel to that plane this is a large error in `t`
 //!   (δ/|d_a|), which no margin relative to |d|∞ covers. Every plane's slab is therefore widened by
-//!   `κ·L` in space (L as in the margin, κ = 2⁻²⁰ ≥ 3√3·2⁻²⁴): the traversal visits both children
+//!   `κ·L` in space (L as in the margin, κ = 2⁻²⁰ ≥ √3·2⁻²², and every vertex lies within L
+//!   of the origin along each axis): the traversal visits both children
 //!   whenever the ray passes within that distance of the plane, before the near/far decision
 //!   (found when the f64 plane-equation `t` made two triangles sharing a vertex tie exactly).
 //! - **Fat root.** Kernels accept hit points a few ulps outside a triangle (Möller–Trumbore's
