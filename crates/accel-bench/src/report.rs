@@ -451,11 +451,12 @@ fn errors_table(s: &mut String, v: &Value) {
             "–".into()
         };
         format!(
-            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
+            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
             n("rays"),
             n("false_miss"),
             n("false_hit"),
             n("wrong_prim"),
+            n("neighbour"),
             n("invalid_hit"),
             n("t_outside"),
             self_hit,
@@ -490,15 +491,15 @@ fn errors_table(s: &mut String, v: &Value) {
     let _ = writeln!(s, "\n## Errors against the exact reference\n");
     let _ = writeln!(
         s,
-        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all); invalid hits name a triangle the ray does not hit in its interval (t outside: the line crosses it, but at an exact t outside the interval); self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
+        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all) at another t; a neighbour has the exact t but names a triangle exact says is just missed (a shared edge resolved to the other side); invalid hits name a triangle the ray does not hit in its interval (t outside: the line crosses it, but at an exact t outside the interval); self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
     );
     let _ = writeln!(
         s,
-        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | invalid | t outside | self-hit | mean ULP | p99 ULP | max ULP |"
+        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | neighbour | invalid | t outside | self-hit | mean ULP | p99 ULP | max ULP |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for l in lines {
         let _ = writeln!(s, "{l}");

@@ -446,7 +446,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
 /// Print one row per case × tracer; counts, so nothing is hidden by rounding.
 pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
     println!(
-        "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
+        "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
         "case",
         "tracer",
         "rays",
@@ -454,6 +454,7 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
         "f_miss",
         "f_hit",
         "w_prim",
+        "neighb",
         "self_hit",
         "ulp_mean",
         "p99",
@@ -476,7 +477,7 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
                 }
             ),
             Some(f) => println!(
-                "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>9} {:>9.3} {:>6} {:>10} {:>6}",
+                "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>6} {:>9} {:>9.3} {:>6} {:>10} {:>6}",
                 r.case,
                 r.tracer,
                 f.rays,
@@ -484,6 +485,7 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
                 f.false_miss,
                 f.false_hit,
                 f.wrong_prim,
+                f.neighbour,
                 if f.secondary_rays > 0 {
                     format!("{}/{}", f.self_hit, f.secondary_rays)
                 } else {
@@ -622,17 +624,17 @@ pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec
         v["machine"]["git_revision"].as_str().unwrap_or("?"),
         v["machine"]["date"].as_str().unwrap_or("?"),
     );
-    let _ = writeln!(md, "| case | tracer | rays | exact hits | false miss | false hit | wrong prim | self-hit | ulp mean | ulp p99 | ulp max | vs bf |");
+    let _ = writeln!(md, "| case | tracer | rays | exact hits | false miss | false hit | wrong prim | neighbour | self-hit | ulp mean | ulp p99 | ulp max | vs bf |");
     let _ = writeln!(
         md,
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for r in &records {
         match (&r.figures, &r.panicked) {
             (Some(f), _) => {
                 let _ = writeln!(
                     md,
-                    "| {} | `{}` | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} |",
+                    "| {} | `{}` | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} |",
                     r.case,
                     r.tracer,
                     f.rays,
@@ -640,6 +642,7 @@ pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec
                     f.false_miss,
                     f.false_hit,
                     f.wrong_prim,
+                    f.neighbour,
                     if f.secondary_rays > 0 {
                         format!("{}/{}", f.self_hit, f.secondary_rays)
                     } else {

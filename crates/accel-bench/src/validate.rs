@@ -381,11 +381,12 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
 /// Print the error figures against the exact reference.
 pub fn print_errors(rows: &[ExactErrors]) {
     println!(
-        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8} {:>8}",
+        "{:<28} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9} {:>8} {:>8}",
         "errors vs exact",
         "false_miss",
         "false_hit",
         "wrong_prim",
+        "neighbour",
         "invalid",
         "t_outside",
         "self_hit",
@@ -401,11 +402,12 @@ pub fn print_errors(rows: &[ExactErrors]) {
             "-".into()
         };
         println!(
-            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9.3} {:>8} {:>8}",
+            "{:<28} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9.3} {:>8} {:>8}",
             r.tracer,
             f.false_miss,
             f.false_hit,
             f.wrong_prim,
+            f.neighbour,
             f.invalid_hit,
             f.t_outside,
             self_hit,

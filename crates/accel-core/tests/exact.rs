@@ -267,8 +267,9 @@ fn error_figures_count_what_they_name() {
     let e = Exact::new(s.clone());
     let inside = ray(Vec3::new(0.25, 0.25, 0.0), Vec3::Z);
     let outside = ray(Vec3::new(2.0, 2.0, 0.0), Vec3::Z);
-    let rs = [inside, inside, inside, outside, inside];
+    let rs = [inside, inside, inside, outside, inside, inside];
     let exact: Vec<Option<Hit>> = rs.iter().map(|r| e.closest(r)).collect();
+    assert_eq!(exact.len(), 6);
     assert_eq!(exact[0].map(|h| (h.t, h.prim)), Some((1.0, 0)));
     let h = |t: f32, prim: u32| {
         Some(Hit {
@@ -284,8 +285,9 @@ fn error_figures_count_what_they_name() {
         h(2.0, 1),                        // wrong primitive (farther), 2^23 ulps off
         h(5.0, 0), // false hit, and an invalid one (t0 is not hit by this ray)
         h(f32::from_bits(0x3f800001), 0), // right primitive, one ulp off
+        h(1.0, 1), // exact t, other triangle: a neighbour, not wrong
     ];
-    let origins = [NO_ORIGIN, NO_ORIGIN, NO_ORIGIN, 0, NO_ORIGIN];
+    let origins = [NO_ORIGIN, NO_ORIGIN, NO_ORIGIN, 0, NO_ORIGIN, NO_ORIGIN];
     let f = closest_figures(&s, &rs, Some(&origins), &answers, &exact);
     assert_eq!(
         (
@@ -295,24 +297,25 @@ fn error_figures_count_what_they_name() {
             f.false_hit,
             f.wrong_prim
         ),
-        (5, 4, 1, 1, 1)
+        (6, 5, 1, 1, 1)
     );
+    assert_eq!(f.neighbour, 1);
     assert_eq!((f.invalid_hit, f.secondary_rays, f.self_hit), (1, 1, 1));
     assert_eq!(
         f.t_outside, 0,
         "the ray from (2, 2) does not cross t0 at all"
     );
     assert_eq!((f.ulp_max, f.ulp_p99), (1 << 23, 1 << 23));
-    assert!((f.ulp_mean - (0.0 + 8388608.0 + 1.0) / 3.0).abs() < 1e-9);
-    assert!((f.error_rate - 3.0 / 5.0).abs() < 1e-12);
+    assert!((f.ulp_mean - (0.0 + 8388608.0 + 1.0 + 0.0) / 4.0).abs() < 1e-9);
+    assert!((f.error_rate - 3.0 / 6.0).abs() < 1e-12);
     assert!(!f.is_exact());
     let exact_again = closest_figures(&s, &rs, None, &exact, &exact);
     assert!(exact_again.is_exact() && exact_again.secondary_rays == 0);
 
     let fa = any_figures(
         &rs,
-        &[true, false, true, true, true],
-        &[true, true, true, false, true],
+        &[true, false, true, true, true, true],
+        &[true, true, true, false, true, true],
     );
-    assert_eq!((fa.false_miss, fa.false_hit, fa.exact_hits), (1, 1, 4));
+    assert_eq!((fa.false_miss, fa.false_hit, fa.exact_hits), (1, 1, 5));
 }

@@ -34,6 +34,8 @@ pub struct ErrorFigures {
     pub false_hit: u64,
     /// Both hit, but the tracer's triangle is not at the exact closest t (closest-hit only).
     pub wrong_prim: u64,
+    /// Both hit with the same t bits, but on a neighbouring triangle exact says is just missed.
+    pub neighbour: u64,
     /// The tracer's triangle is not hit by the ray in its interval at all (closest-hit only).
     pub invalid_hit: u64,
     /// Invalid hits whose triangle the ray's line crosses at an exact t outside the interval.
@@ -148,7 +150,11 @@ pub fn closest_figures(
                 te.is_some() && te == th
             };
             if !tie {
-                f.wrong_prim += 1;
+                if h.t.to_bits() == e.t.to_bits() {
+                    f.neighbour += 1;
+                } else {
+                    f.wrong_prim += 1;
+                }
             }
         }
     }
