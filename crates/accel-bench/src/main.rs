@@ -1,5 +1,6 @@
 //! `accel-bench`: validate ray-tracing acceleration structures against Embree 4 and benchmark them.
 
+mod fuzz;
 mod report;
 mod results;
 mod run;
@@ -34,6 +35,10 @@ enum Command {
     Run(run::RunArgs),
     /// Draw SVG plots and a Markdown summary from a results file.
     Report(report::ReportArgs),
+    /// Random scenes and rays: every structure bit-exact against brute force, disagreements with Embree classified by the exact reference.
+    Fuzz(fuzz::FuzzArgs),
+    /// Rerun a repro file written by `fuzz` and print what every tracer says.
+    Replay(fuzz::repro::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +65,8 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Validate(a) => validate::main(&dir, a),
         Command::Run(a) => run::main(&dir, a),
+        Command::Fuzz(a) => fuzz::main(a),
+        Command::Replay(a) => fuzz::repro::main(a),
         Command::Report(a) => {
             report::main(a)?;
             Ok(ExitCode::SUCCESS)

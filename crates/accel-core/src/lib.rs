@@ -5,6 +5,7 @@
 pub mod accel;
 pub mod catalog;
 pub mod conservative;
+pub mod crosscheck;
 pub mod geom;
 pub mod kernel;
 pub mod obj;

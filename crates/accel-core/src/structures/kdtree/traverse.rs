@@ -147,6 +147,29 @@ enum Step {
 
 use crate::traversal::{Best, Mailbox};
 
+/// Which direction components count as negative for the near/far order: the sign bit, so `-0.0`
+/// is negative (its reciprocal is `-inf`, so the plane crossings are ordered as for a negative
+/// component).
+#[cfg(not(feature = "mutants"))]
+#[inline(always)]
+fn direction_signs(d: Vec3) -> [bool; 3] {
+    [
+        d.x.is_sign_negative(),
+        d.y.is_sign_negative(),
+        d.z.is_sign_negative(),
+    ]
+}
+
+/// MUTANT (feature `mutants`, for the fuzzer's mutation test only): the sign by comparison,
+/// `d < 0.0`, which counts `-0.0` as positive. An axis-parallel ray with a `-0.0` component then
+/// gets its near and far children swapped at planes of that axis while its `-inf` reciprocal
+/// makes both crossings `-inf`: it descends into the child on the far side of its origin.
+#[cfg(feature = "mutants")]
+#[inline(always)]
+fn direction_signs(d: Vec3) -> [bool; 3] {
+    [d.x < 0.0, d.y < 0.0, d.z < 0.0]
+}
+
 impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     #[inline(always)]
     fn ray_ctx(&self, ray: &Ray) -> RayCtx<K::Pre> {
@@ -158,11 +181,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             pre: K::prepare(ray),
             org: o.to_array(),
             inv: inv.to_array(),
-            neg: [
-                ray.dir.x.is_sign_negative(),
-                ray.dir.y.is_sign_negative(),
-                ray.dir.z.is_sign_negative(),
-            ],
+            neg: direction_signs(ray.dir),
             t_min: ray.t_min,
             t_max: ray.t_max,
             slack,
