@@ -6,6 +6,7 @@ pub mod accel;
 pub mod catalog;
 pub mod conservative;
 pub mod crosscheck;
+pub mod exact;
 pub mod geom;
 pub mod kernel;
 pub mod obj;

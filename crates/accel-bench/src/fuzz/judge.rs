@@ -3,7 +3,7 @@
 //! the arbiter.
 
 use super::case::{soup_scene, Tri};
-use super::exact;
+use accel_core::exact;
 use accel_core::crosscheck::{Answers, Query};
 use accel_core::{AccelSpec, DynAccel, Hit, KernelKind, Ray, Scene};
 use oracle::compare::{classify_closest, tags, Tolerance, Verdict};

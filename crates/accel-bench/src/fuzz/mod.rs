@@ -3,12 +3,9 @@
 //! disagreement of our kernels with Embree classified with the exact reference as the arbiter.
 
 pub mod case;
-mod exact_standin;
 pub mod judge;
 pub mod repro;
 pub mod shrink;
-
-use exact_standin as exact;
 
 use crate::results;
 use accel_core::crosscheck::{
