@@ -9,3 +9,5 @@ if [ -f "$HOME/.cargo/env" ]; then
 fi
 bash scripts/setup.sh
 cargo test --workspace "$@"
+# The fuzzer's mutation test: accel-core built with its deliberately broken kd-tree traversal.
+cargo test -p accel-bench --features mutants --test fuzz_mutant "$@"

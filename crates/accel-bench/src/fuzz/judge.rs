@@ -333,8 +333,15 @@ pub fn classify(
 }
 
 /// Whether our kernel (brute force) is still wrong per exact on one ray over `tris` for `query`
-/// (the shrinker's predicate for Embree-disagreement repros).
-pub fn ours_still_wrong(tris: &[Tri], ray: &Ray, kernel: KernelKind, query: Query) -> bool {
+/// while the Embree mode `robust` of `device` is right (the shrinker's predicate for
+/// Embree-disagreement repros, so the shrunk repro keeps its class).
+pub fn ours_still_wrong(
+    tris: &[Tri],
+    ray: &Ray,
+    kernel: KernelKind,
+    query: Query,
+    embree: Option<(&EmbreeDevice, bool)>,
+) -> bool {
     let Ok(scene) = soup_scene("repro", tris) else {
         return false;
     };
@@ -347,15 +354,24 @@ pub fn ours_still_wrong(tris: &[Tri], ray: &Ray, kernel: KernelKind, query: Quer
         return false;
     };
     let ex = exact_answers(&scene, rays);
-    match query {
-        Query::Closest => !closest_right(
+    let tol = Tolerance::for_scene(&scene);
+    let right = |a: &Answers| match query {
+        Query::Closest => closest_right(
             &scene,
             ray,
-            ours.closest[0].as_ref(),
+            a.closest[0].as_ref(),
             ex.closest[0].as_ref(),
-            &Tolerance::for_scene(&scene),
+            &tol,
         ),
-        Query::Any => ours.any[0] != ex.any[0],
+        Query::Any => a.any[0] == ex.any[0],
+    };
+    if right(&ours) {
+        return false;
+    }
+    match embree {
+        None => true,
+        Some((device, robust)) => EmbreeScene::build(device, &scene, EMBREE_QUALITY, robust)
+            .is_ok_and(|es| right(&Answers::of(&es, rays))),
     }
 }
 

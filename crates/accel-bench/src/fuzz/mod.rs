@@ -317,7 +317,10 @@ impl Run<'_> {
                 // One repro per (case, mode, kernel) at most: the first ray we get wrong.
                 if let Some(w) = wrong.first() {
                     let query = w.query;
-                    let fails = move |t: &[Tri], r: &Ray| judge::ours_still_wrong(t, r, k, query);
+                    let robust = mode == "embree-robust";
+                    let fails = move |t: &[Tri], r: &Ray| {
+                        judge::ours_still_wrong(t, r, k, query, Some((device, robust)))
+                    };
                     self.write_repro(
                         case,
                         w.ray,

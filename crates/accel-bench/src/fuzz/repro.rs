@@ -336,10 +336,20 @@ pub fn main(a: ReplayArgs) -> Result<ExitCode> {
             judge::still_fails(&tris, &ray, &spec, kernel),
             format!("{} differs from bruteforce:kernel={}", r.accel, r.kernel),
         ),
-        ReproClass::OursWrong => (
-            judge::ours_still_wrong(&tris, &ray, kernel, r.query),
-            format!("the {} kernel is wrong per exact", r.kernel),
-        ),
+        ReproClass::OursWrong => {
+            let mode = r.embree_mode.as_deref().unwrap_or("embree");
+            let robust = mode == "embree-robust";
+            match device.as_ref() {
+                Some(d) => (
+                    judge::ours_still_wrong(&tris, &ray, kernel, r.query, Some((d, robust))),
+                    format!("the {} kernel is wrong per exact, {mode} right", r.kernel),
+                ),
+                None => (
+                    judge::ours_still_wrong(&tris, &ray, kernel, r.query, None),
+                    format!("the {} kernel is wrong per exact", r.kernel),
+                ),
+            }
+        }
     };
     println!(
         "{}: {what}",
