@@ -36,12 +36,18 @@ fn decode(data: &[u8]) -> Option<(Arc<Scene>, Vec<Ray>)> {
         .chunks_exact(3)
         .map(|c| Vec3::new(coord(c[0]), coord(c[1]), coord(c[2])))
         .collect();
-    let indices = (0..n as u32).map(|i| [3 * i, 3 * i + 1, 3 * i + 2]).collect();
+    let indices = (0..n as u32)
+        .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+        .collect();
     let scene = Arc::new(Scene::new("fuzz", positions, indices).ok()?);
     let rays: Vec<Ray> = rays
         .chunks_exact(7)
         .map(|c| {
-            let t_max = if c[6] == 0 { f32::INFINITY } else { c[6] as f32 / 16.0 };
+            let t_max = if c[6] == 0 {
+                f32::INFINITY
+            } else {
+                c[6] as f32 / 16.0
+            };
             Ray::new(
                 Vec3::new(coord(c[0]), coord(c[1]), coord(c[2])),
                 Vec3::new(component(c[3]), component(c[4]), component(c[5])),
@@ -75,7 +81,11 @@ fuzz_target!(|data: &[u8]| {
             .expect("default specs name their kernel")
             .1;
         if let Some((i, q)) = reference.first_difference(&Answers::of(accel.as_ref(), &rays)) {
-            panic!("{name}: {} query of ray {} differs from brute force", q.name(), rays[i].to_hex());
+            panic!(
+                "{name}: {} query of ray {} differs from brute force",
+                q.name(),
+                rays[i].to_hex()
+            );
         }
     }
 });

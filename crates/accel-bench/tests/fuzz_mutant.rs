@@ -17,27 +17,51 @@ fn fuzz_catches_and_shrinks_the_kdtree_mutant() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     let run = bench(&[
-        "fuzz", "--cases", "200", "--seed", "1", "--accel", "kdtree", "--no-embree", "--out", out,
+        "fuzz",
+        "--cases",
+        "200",
+        "--seed",
+        "1",
+        "--accel",
+        "kdtree",
+        "--no-embree",
+        "--out",
+        out,
     ]);
     let stdout = String::from_utf8_lossy(&run.stdout);
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(1), "fuzz must fail:\n{stdout}\n{stderr}");
+    assert_eq!(
+        run.status.code(),
+        Some(1),
+        "fuzz must fail:\n{stdout}\n{stderr}"
+    );
     assert!(stderr.contains("MISMATCH"), "{stderr}");
     let repros: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.file_name().unwrap().to_str().unwrap().starts_with("bit_exact-"))
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_str()
+                .unwrap()
+                .starts_with("bit_exact-")
+        })
         .collect();
     assert!(!repros.is_empty(), "no bit-exact repro written:\n{stderr}");
-    let smallest = repros
-        .iter()
-        .map(|p| (triangles(p), p))
-        .min()
-        .unwrap();
-    assert!(smallest.0 <= 4, "shrunk to {} triangles: {}", smallest.0, smallest.1.display());
+    let smallest = repros.iter().map(|p| (triangles(p), p)).min().unwrap();
+    assert!(
+        smallest.0 <= 4,
+        "shrunk to {} triangles: {}",
+        smallest.0,
+        smallest.1.display()
+    );
     let replay = bench(&["replay", "--no-embree", smallest.1.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&replay.stdout);
-    assert_eq!(replay.status.code(), Some(1), "replay must reproduce:\n{text}");
+    assert_eq!(
+        replay.status.code(),
+        Some(1),
+        "replay must reproduce:\n{text}"
+    );
     assert!(text.contains("REPRODUCES"), "{text}");
 }
 

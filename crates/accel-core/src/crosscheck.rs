@@ -56,7 +56,11 @@ pub fn spec_string(spec: &AccelSpec) -> String {
     if spec.params.is_empty() {
         return spec.name.clone();
     }
-    let kv: Vec<String> = spec.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    let kv: Vec<String> = spec
+        .params
+        .iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect();
     format!("{}:{}", spec.name, kv.join(","))
 }
 

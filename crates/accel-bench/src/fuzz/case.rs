@@ -114,7 +114,10 @@ fn piece(rng: &mut Pcg64) -> (String, Vec<Tri>) {
             let tris = (0..n)
                 .map(|_| [(); 3].map(|_| c + (v3(rng) - 0.5) * size))
                 .collect();
-            (format!("{} triangles", if huge { "huge" } else { "tiny" }), tris)
+            (
+                format!("{} triangles", if huge { "huge" } else { "tiny" }),
+                tris,
+            )
         }
     }
 }
@@ -268,7 +271,10 @@ fn transform(rng: &mut Pcg64, tris: &mut [Tri]) -> String {
                     *c = -*c;
                 }
             }
-            (DMat3::from_cols(cols[0], cols[1], cols[2]), "axis permutation")
+            (
+                DMat3::from_cols(cols[0], cols[1], cols[2]),
+                "axis permutation",
+            )
         }
         _ => {
             let axis = unit(rng);

@@ -3,8 +3,8 @@
 //! the arbiter.
 
 use super::case::{soup_scene, Tri};
-use accel_core::exact;
 use accel_core::crosscheck::{Answers, Query};
+use accel_core::exact;
 use accel_core::{AccelSpec, DynAccel, Hit, KernelKind, Ray, Scene};
 use oracle::compare::{classify_closest, tags, Tolerance, Verdict};
 use oracle::embree::{EmbreeDevice, EmbreeScene, Quality};
@@ -51,7 +51,10 @@ impl Failure {
     pub fn describe(&self) -> String {
         match self {
             Failure::Mismatch { ray, query } => {
-                format!("{} answer of ray {ray} differs from brute force", query.name())
+                format!(
+                    "{} answer of ray {ray} differs from brute force",
+                    query.name()
+                )
             }
             Failure::Panic { ray, message } => match ray {
                 Some(r) => format!("panicked on ray {r}: {message}"),
@@ -89,7 +92,9 @@ pub fn trace(accel: &dyn DynAccel, rays: &[Ray]) -> Result<Answers, Failure> {
         return Ok(a);
     }
     for (i, r) in rays.iter().enumerate() {
-        if let Err(p) = catch_unwind(AssertUnwindSafe(|| Answers::of(accel, std::slice::from_ref(r)))) {
+        if let Err(p) = catch_unwind(AssertUnwindSafe(|| {
+            Answers::of(accel, std::slice::from_ref(r))
+        })) {
             return Err(Failure::Panic {
                 ray: Some(i),
                 message: panic_message(p),

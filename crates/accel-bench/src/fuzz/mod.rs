@@ -18,7 +18,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use judge::{Classes, Failure};
 use oracle::embree::EmbreeDevice;
-use repro::{Repro, ReproClass, RayRepr, REPRO_VERSION};
+use repro::{RayRepr, Repro, ReproClass, REPRO_VERSION};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -132,12 +132,17 @@ pub fn parse_specs(args: &[String]) -> Result<Vec<(AccelSpec, KernelKind)>> {
     };
     let probe = Arc::new(soup_scene(
         "probe",
-        &[[accel_core::Vec3::ZERO, accel_core::Vec3::X, accel_core::Vec3::Y]],
+        &[[
+            accel_core::Vec3::ZERO,
+            accel_core::Vec3::X,
+            accel_core::Vec3::Y,
+        ]],
     )?);
     specs
         .into_iter()
         .map(|s| {
-            let k = spec_kernel(&s).map_err(|e| anyhow::anyhow!("{}: kernel: {e}", spec_string(&s)))?;
+            let k =
+                spec_kernel(&s).map_err(|e| anyhow::anyhow!("{}: kernel: {e}", spec_string(&s)))?;
             accel_core::spec::build_spec(&s, probe.clone())?;
             Ok((s, k))
         })
@@ -230,7 +235,10 @@ impl Run<'_> {
 
     /// Run one case.
     fn case(&mut self, case: &Case, pb: &ProgressBar) -> Result<()> {
-        let scene = Arc::new(soup_scene(&format!("fuzz case {}", case.index), &case.tris)?);
+        let scene = Arc::new(soup_scene(
+            &format!("fuzz case {}", case.index),
+            &case.tris,
+        )?);
         let rays = &case.rays;
         self.summary.cases += 1;
         self.summary.rays += rays.len() as u64;
@@ -256,7 +264,13 @@ impl Run<'_> {
             stats.rays += rays.len() as u64;
             let Some(failure) = failure else { continue };
             stats.mismatches += 1;
-            pb.suspend(|| eprintln!("MISMATCH case {}: {name}: {}", case.index, failure.describe()));
+            pb.suspend(|| {
+                eprintln!(
+                    "MISMATCH case {}: {name}: {}",
+                    case.index,
+                    failure.describe()
+                )
+            });
             if let Some(ray) = failure.ray() {
                 let query = match failure {
                     Failure::Mismatch { query, .. } => query,
@@ -379,7 +393,11 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     eprintln!(
         "fuzz seed {seed} (rerun with --seed {seed}); {} structure specs{}; {}",
         specs.len(),
-        if a.no_embree { ", no Embree" } else { ", Embree fast and robust" },
+        if a.no_embree {
+            ", no Embree"
+        } else {
+            ", Embree fast and robust"
+        },
         match (limit, a.cases) {
             (Some(s), Some(c)) => format!("up to {c} cases or {s} s"),
             (Some(s), None) => format!("for {s} s"),
@@ -397,11 +415,9 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
         None => ProgressBar::new_spinner(),
     };
     pb.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos} cases ({per_sec}) {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos} cases ({per_sec}) {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
     );
     pb.set_message("0 mismatches");
     let mut run = Run {
@@ -428,7 +444,7 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     let t0 = Instant::now();
     let deadline = limit.map(|s| t0 + Duration::from_secs_f64(s));
     let mut i = 0u64;
-    while a.cases.map_or(true, |c| i < c) && deadline.map_or(true, |d| Instant::now() < d) {
+    while a.cases.is_none_or(|c| i < c) && deadline.is_none_or(|d| Instant::now() < d) {
         let case = case::generate(seed, i);
         run.case(&case, &pb)
             .with_context(|| format!("case {i} of seed {seed}"))?;
@@ -480,7 +496,14 @@ pub fn print_summary(s: &Summary) {
     }
     println!(
         "{:<14} {:<11} {:>10} {:>13} {:>10} {:>12} {:>10} {:>6}  tags",
-        "embree mode", "our kernel", "compared", "disagreements", "ours_wrong", "embree_wrong", "both_wrong", "tie"
+        "embree mode",
+        "our kernel",
+        "compared",
+        "disagreements",
+        "ours_wrong",
+        "embree_wrong",
+        "both_wrong",
+        "tie"
     );
     for (mode, per_kernel) in &s.embree {
         for (k, c) in per_kernel {

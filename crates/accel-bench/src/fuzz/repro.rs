@@ -299,10 +299,19 @@ pub fn main(a: ReplayArgs) -> Result<ExitCode> {
             .parse()
             .with_context(|| format!("{}: bad accel spec", a.file.display()))?;
         let kernel = KernelKind::parse(&r.kernel).with_context(|| {
-            format!("{}: unknown kernel {:?} (mt|watertight)", a.file.display(), r.kernel)
+            format!(
+                "{}: unknown kernel {:?} (mt|watertight)",
+                a.file.display(),
+                r.kernel
+            )
         })?;
         if spec_kernel(&spec).ok() != Some(kernel) {
-            bail!("{}: spec {} does not use kernel {}", a.file.display(), r.accel, r.kernel);
+            bail!(
+                "{}: spec {} does not use kernel {}",
+                a.file.display(),
+                r.accel,
+                r.kernel
+            );
         }
         Ok((r.tris()?, r.ray.value()?, spec, kernel, r))
     });
@@ -330,7 +339,13 @@ pub fn main(a: ReplayArgs) -> Result<ExitCode> {
         r.ray_index
     );
     println!("{} triangles, ray {}", tris.len(), ray.to_hex());
-    print_answers(&tracer_answers(&tris, &ray, &spec, kernel, device.as_ref())?);
+    print_answers(&tracer_answers(
+        &tris,
+        &ray,
+        &spec,
+        kernel,
+        device.as_ref(),
+    )?);
     let (still, what) = match r.class {
         ReproClass::BitExact => (
             judge::still_fails(&tris, &ray, &spec, kernel),
@@ -353,7 +368,11 @@ pub fn main(a: ReplayArgs) -> Result<ExitCode> {
     };
     println!(
         "{}: {what}",
-        if still { "REPRODUCES" } else { "does not reproduce" }
+        if still {
+            "REPRODUCES"
+        } else {
+            "does not reproduce"
+        }
     );
     Ok(if still && r.class == ReproClass::BitExact {
         ExitCode::from(1)
