@@ -97,6 +97,8 @@ pub struct Summary {
     pub kernel_wrong_vs_exact: BTreeMap<String, u64>,
     /// Repro files written.
     pub repros: Vec<PathBuf>,
+    /// The slowest case: its number, seconds and recipe (a build-time pathology shows here).
+    pub slowest_case: Option<(u64, f64, Vec<String>)>,
 }
 
 impl Summary {
@@ -438,6 +440,7 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
             embree: BTreeMap::new(),
             kernel_wrong_vs_exact: BTreeMap::new(),
             repros: Vec::new(),
+            slowest_case: None,
         },
         written: BTreeMap::new(),
     };
@@ -446,8 +449,13 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     let mut i = 0u64;
     while a.cases.is_none_or(|c| i < c) && deadline.is_none_or(|d| Instant::now() < d) {
         let case = case::generate(seed, i);
+        let t = Instant::now();
         run.case(&case, &pb)
             .with_context(|| format!("case {i} of seed {seed}"))?;
+        let secs = t.elapsed().as_secs_f64();
+        if run.summary.slowest_case.as_ref().is_none_or(|s| secs > s.1) {
+            run.summary.slowest_case = Some((i, secs, case.recipe.clone()));
+        }
         i += 1;
         pb.inc(1);
         pb.set_message(format!("{} mismatches", run.summary.mismatches()));
@@ -482,6 +490,9 @@ pub fn print_summary(s: &Summary) {
         );
     }
     println!("bit-exact mismatches: {}", s.mismatches());
+    if let Some((i, secs, recipe)) = &s.slowest_case {
+        println!("slowest case: {i} ({secs:.2} s): {}", recipe.join("; "));
+    }
     let wrong: Vec<String> = s
         .kernel_wrong_vs_exact
         .iter()
