@@ -69,7 +69,8 @@ fn bad_input_exits_2_with_a_message() {
         (vec!["--accel", "octopus"], "octopus"),
         (vec!["--accel", "quadtree"], "2-D"),
         (vec!["--accel", "kdtree:bins=1"], "bins"),
-        (vec!["--seconds", "-1"], "--seconds"),
+        (vec!["--seconds", "0"], "--seconds"),
+        (vec!["--seconds", "nan"], "--seconds"),
         (vec!["--cases", "0"], "--cases"),
     ] {
         let mut a = vec!["fuzz", "--no-embree", "--out", out];
