@@ -136,18 +136,22 @@ pub fn check_spec(
 /// Whether `spec` still fails against brute force with `kernel` on one ray over `tris` (the
 /// shrinker's predicate): a differing answer or a panic.
 pub fn still_fails(tris: &[Tri], ray: &Ray, spec: &AccelSpec, kernel: KernelKind) -> bool {
-    let Ok(scene) = soup_scene("repro", tris) else {
+    let Some((scene, reference)) = brute_force_one(tris, ray, kernel) else {
         return false;
     };
-    let scene = Arc::new(scene);
-    let rays = std::slice::from_ref(ray);
-    let Ok(Some(bf)) = build(&bruteforce_spec(kernel), &scene) else {
-        return false;
-    };
-    let Ok(reference) = trace(bf.as_ref(), rays) else {
-        return false;
-    };
-    matches!(check_spec(spec, &scene, rays, &reference), Ok(Some(_)))
+    matches!(
+        check_spec(spec, &scene, std::slice::from_ref(ray), &reference),
+        Ok(Some(_))
+    )
+}
+
+/// The soup scene of `tris` and brute force's answers (with `kernel`) for one ray; `None` when
+/// the scene is invalid or brute force fails.
+fn brute_force_one(tris: &[Tri], ray: &Ray, kernel: KernelKind) -> Option<(Arc<Scene>, Answers)> {
+    let scene = Arc::new(soup_scene("repro", tris).ok()?);
+    let bf = build(&bruteforce_spec(kernel), &scene).ok()??;
+    let answers = trace(bf.as_ref(), std::slice::from_ref(ray)).ok()?;
+    Some((scene, answers))
 }
 
 /// The exact reference's answers to both queries.
@@ -347,17 +351,10 @@ pub fn ours_still_wrong(
     query: Query,
     embree: Option<(&EmbreeDevice, bool)>,
 ) -> bool {
-    let Ok(scene) = soup_scene("repro", tris) else {
+    let Some((scene, ours)) = brute_force_one(tris, ray, kernel) else {
         return false;
     };
-    let scene = Arc::new(scene);
     let rays = std::slice::from_ref(ray);
-    let Ok(Some(bf)) = build(&bruteforce_spec(kernel), &scene) else {
-        return false;
-    };
-    let Ok(ours) = trace(bf.as_ref(), rays) else {
-        return false;
-    };
     let ex = exact_answers(&scene, rays);
     let tol = Tolerance::for_scene(&scene);
     let right = |a: &Answers| match query {

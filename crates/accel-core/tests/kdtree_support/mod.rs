@@ -266,16 +266,7 @@ pub fn kernel_kind<K: Kernel>() -> KernelKind {
 }
 
 pub fn hits_equal(a: &Option<Hit>, b: &Option<Hit>) -> bool {
-    match (a, b) {
-        (None, None) => true,
-        (Some(x), Some(y)) => {
-            x.t.to_bits() == y.t.to_bits()
-                && x.prim == y.prim
-                && x.u.to_bits() == y.u.to_bits()
-                && x.v.to_bits() == y.v.to_bits()
-        }
-        _ => false,
-    }
+    accel_core::crosscheck::identical(a, b)
 }
 
 /// Check every query option of `tree` against brute-force results; panics with the first
