@@ -11,6 +11,7 @@ use accel_core::ulp::ulp_distance;
 use accel_core::{Kernel, MollerTrumbore, Ray, Scene, Vec3, Watertight};
 use kdtree_support::{brute, build_named};
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 use std::sync::Arc;
 
 /// A coordinate: mostly on a coarse grid (so vertices, edges and planes coincide, as in real
@@ -64,7 +65,15 @@ fn rays() -> impl Strategy<Value = Vec<Ray>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        // `crates/accel-core/proptest-regressions/properties.txt` (cargo runs tests in the crate
+        // folder); its first seed is the kd-tree sign mutant's failure (feature `mutants`).
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
+            "proptest-regressions/properties.txt",
+        ))),
+        ..ProptestConfig::default()
+    })]
 
     /// Every structure of a correctness run (both kernels, the variants) answers both queries
     /// exactly as brute force with its kernel.
