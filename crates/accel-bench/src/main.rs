@@ -4,6 +4,7 @@ mod fuzz;
 mod report;
 mod results;
 mod run;
+mod stress;
 mod trace;
 mod validate;
 
@@ -33,6 +34,8 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// The default benchmark-and-validation run over the default scene set.
     Run(run::RunArgs),
+    /// The numerical stress suite: adversarial cases × every structure and kernel × Embree, judged by the exact reference.
+    Stress(stress::StressArgs),
     /// Draw SVG plots and a Markdown summary from a results file.
     Report(report::ReportArgs),
     /// Random scenes and rays: every structure bit-exact against brute force, disagreements with Embree classified by the exact reference.
@@ -65,6 +68,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Validate(a) => validate::main(&dir, a),
         Command::Run(a) => run::main(&dir, a),
+        Command::Stress(a) => stress::main(a),
         Command::Fuzz(a) => fuzz::main(a),
         Command::Replay(a) => fuzz::repro::main(a),
         Command::Report(a) => {
@@ -117,5 +121,9 @@ fn list_structures() {
     println!(
         "  {:<12} Intel Embree 4 (robust mode), reference only",
         "embree-robust"
+    );
+    println!(
+        "  {:<12} exact arithmetic (closed triangles, exact t rounded to f32), reference only: validate/run --exact",
+        "exact"
     );
 }

@@ -18,6 +18,10 @@ pub struct ReportArgs {
     /// Output folder for the plots and summary.
     #[arg(long, default_value = "reports")]
     pub out: PathBuf,
+    /// A results file of `accel-bench stress` to draw too (a heatmap and a section of
+    /// summary.md); `--results` may itself be a stress file.
+    #[arg(long, value_name = "FILE")]
+    pub stress: Option<PathBuf>,
 }
 
 /// One measured record, as read back from the file.
@@ -36,6 +40,14 @@ struct Row {
     refs_per_tri: f64,
     /// Mean per-ray counters: cells stepped, inner nodes, leaves, primitive tests.
     counters: [f64; 4],
+    /// Against the exact reference (runs with `--exact`): wrong answers per million rays, and the
+    /// mean t error in ULPs.
+    exact: Option<(f64, f64)>,
+}
+
+/// Error figures of a record against exact: (wrong answers in ppm, mean ULP error).
+fn exact_errors(e: &Value) -> Option<(f64, f64)> {
+    Some((e["error_rate"].as_f64()? * 1e6, e["ulp_mean"].as_f64()?))
 }
 
 fn rows(v: &Value) -> Result<Vec<Row>> {
@@ -90,6 +102,7 @@ fn rows(v: &Value) -> Result<Vec<Row>> {
                 / r["scene"]["triangles"].as_f64().unwrap_or(f64::NAN),
             counters: ["cells", "nodes", "leaves", "prims"]
                 .map(|k| r["counters"][k]["mean"].as_f64().unwrap_or(f64::NAN)),
+            exact: exact_errors(&r["errors"]),
         });
     }
     Ok(out)
@@ -194,66 +207,170 @@ fn ratio_chart(rows: &[Row], machine: &str, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Scatter of run time (ratio to Embree) against error (disagreements per million rays).
-fn time_vs_error(rows: &[Row], machine: &str, path: &Path) -> Result<()> {
-    let mut specs: Vec<String> = Vec::new();
-    for r in rows {
-        if !specs.contains(&r.spec) {
-            specs.push(r.spec.clone());
-        }
+/// One point of the run-time-against-error plot.
+struct Point {
+    /// Structure spec or Embree mode (the legend entry).
+    tracer: String,
+    /// Single-thread trace time over Embree fast's, same run.
+    time_ratio: f64,
+    /// The error figures (one per panel).
+    y: Vec<f64>,
+}
+
+/// Points of every timed record, plus Embree's own modes (robust timed against fast) when the
+/// run has error figures against exact.
+fn error_points(v: &Value, rows: &[Row]) -> (Vec<Point>, Vec<&'static str>) {
+    let with_exact = rows.iter().any(|r| r.exact.is_some());
+    if !with_exact {
+        let pts = rows
+            .iter()
+            .map(|r| Point {
+                tracer: r.spec.clone(),
+                time_ratio: r.time_ratio,
+                y: vec![r.disagree_ppm],
+            })
+            .collect();
+        return (pts, vec!["rays not agree/tie vs worst Embree mode (ppm)"]);
     }
-    let finite: Vec<&Row> = rows
+    let mut pts: Vec<Point> = rows
         .iter()
-        .filter(|r| r.time_ratio.is_finite() && r.time_ratio > 0.0)
+        .filter_map(|r| {
+            let (e, u) = r.exact?;
+            Some(Point {
+                tracer: r.spec.clone(),
+                time_ratio: r.time_ratio,
+                y: vec![e, u],
+            })
+        })
+        .collect();
+    let embree: Vec<&Value> = v["embree_records"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .collect();
+    for e in &embree {
+        let Some((err, ulp)) = exact_errors(&e["errors"]) else {
+            continue;
+        };
+        let fast = embree
+            .iter()
+            .find(|f| f["scene"] == e["scene"] && f["rays"] == e["rays"] && f["mode"] == "embree");
+        let (Some(t), Some(tf)) = (
+            e["median_seconds"].as_f64(),
+            fast.and_then(|f| f["median_seconds"].as_f64()),
+        ) else {
+            continue;
+        };
+        pts.push(Point {
+            tracer: e["mode"].as_str().unwrap_or("embree").to_string(),
+            time_ratio: t / tf,
+            y: vec![err, ulp],
+        });
+    }
+    (
+        pts,
+        vec![
+            "wrong answers vs exact (ppm of rays)",
+            "mean |t − t_exact| (ULP)",
+        ],
+    )
+}
+
+/// Scatter of run time (ratio to Embree) against error: against the exact reference (wrong
+/// answers and mean ULP error, one panel each) when the run has it, else disagreements with Embree.
+fn time_vs_error(v: &Value, rows: &[Row], machine: &str, path: &Path) -> Result<()> {
+    let (points, panels) = error_points(v, rows);
+    let finite: Vec<&Point> = points
+        .iter()
+        .filter(|p| p.time_ratio.is_finite() && p.time_ratio > 0.0)
         .collect();
     if finite.is_empty() {
         bail!("no timed records to plot");
     }
+    let mut tracers: Vec<&str> = Vec::new();
+    for p in &finite {
+        if !tracers.contains(&p.tracer.as_str()) {
+            tracers.push(&p.tracer);
+        }
+    }
     let lo = finite
         .iter()
-        .map(|r| r.time_ratio)
+        .map(|p| p.time_ratio)
         .fold(f64::INFINITY, f64::min)
         / 1.5;
-    let hi = finite.iter().map(|r| r.time_ratio).fold(0.0, f64::max) * 1.5;
-    let ymax = finite
-        .iter()
-        .map(|r| r.disagree_ppm)
-        .fold(0.0, f64::max)
-        .max(100.0)
-        * 1.1;
-    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    let hi = finite.iter().map(|p| p.time_ratio).fold(0.0, f64::max) * 1.5;
+    let width = 900 * panels.len() as u32 / if panels.len() > 1 { 2 } else { 1 };
+    let root = SVGBackend::new(path, (width.max(900), 600)).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("run time against error, per scene × ray set — {machine}"),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d((lo..hi).log_scale(), 0f64..ymax)?;
-    chart
-        .configure_mesh()
-        .x_desc("single-thread trace time / Embree (log)")
-        .y_desc("rays not agree/tie vs worst Embree mode (ppm)")
-        .draw()?;
-    for (si, spec) in specs.iter().enumerate() {
-        let color = COLORS[si % COLORS.len()];
+    let (title, body) = root.split_vertically(40);
+    title.draw(&Text::new(
+        format!("run time against error, per scene × ray set — {machine}"),
+        (12, 12),
+        ("sans-serif", 18),
+    ))?;
+    let areas = body.split_evenly((1, panels.len()));
+    for (k, (area, ydesc)) in areas.iter().zip(&panels).enumerate() {
+        let ymax = finite
+            .iter()
+            .map(|p| p.y[k])
+            .filter(|y| y.is_finite())
+            .fold(0.0, f64::max)
+            .max(if k == 0 { 100.0 } else { 1.0 })
+            * 1.1;
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d((lo..hi).log_scale(), 0f64..ymax)?;
         chart
-            .draw_series(
-                finite
-                    .iter()
-                    .filter(|r| &r.spec == spec)
-                    .map(|r| Circle::new((r.time_ratio, r.disagree_ppm), 4, color.filled())),
-            )?
-            .label(spec.clone())
-            .legend(move |(x, y)| Circle::new((x + 5, y), 4, color.filled()));
+            .configure_mesh()
+            .x_desc("single-thread trace time / Embree fast (log)")
+            .y_desc(*ydesc)
+            .draw()?;
+        let ours: Vec<&&str> = tracers
+            .iter()
+            .filter(|t| !t.starts_with("embree"))
+            .collect();
+        for (si, tracer) in ours.iter().enumerate() {
+            let color = COLORS[si % COLORS.len()];
+            let series = finite
+                .iter()
+                .filter(|p| p.tracer == ***tracer && p.y[k].is_finite())
+                .map(|p| Circle::new((p.time_ratio, p.y[k]), 4, color.filled()));
+            let drawn = chart.draw_series(series)?;
+            if k == 0 {
+                drawn
+                    .label(tracer.to_string())
+                    .legend(move |(x, y)| Circle::new((x + 5, y), 4, color.filled()));
+            }
+        }
+        // Embree's own modes: black and grey triangles, so they never share a colour with ours.
+        for (mode, color) in [
+            ("embree", BLACK),
+            ("embree-robust", RGBColor(110, 110, 110)),
+        ] {
+            if !tracers.contains(&mode) {
+                continue;
+            }
+            let series = finite
+                .iter()
+                .filter(|p| p.tracer == mode && p.y[k].is_finite())
+                .map(|p| TriangleMarker::new((p.time_ratio, p.y[k]), 5, color.filled()));
+            let drawn = chart.draw_series(series)?;
+            if k == 0 {
+                drawn
+                    .label(mode)
+                    .legend(move |(x, y)| TriangleMarker::new((x + 5, y), 5, color.filled()));
+            }
+        }
+        if k == 0 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
     root.present()?;
     Ok(())
 }
@@ -307,6 +424,7 @@ fn summary(v: &Value, rows: &[Row]) -> String {
         s,
         "\nCounters are means per ray (cells stepped, inner nodes visited, leaves visited, ray/primitive tests); refs / tri is stored references per triangle.\n"
     );
+    errors_table(&mut s, v);
     let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
     for r in v["records"].as_array().into_iter().flatten() {
         if let Some(why) = r["skipped"].as_str() {
@@ -322,12 +440,110 @@ fn summary(v: &Value, rows: &[Row]) -> String {
     s
 }
 
-/// Draw the report; returns the files written.
-pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
-    let text = std::fs::read_to_string(results)
-        .with_context(|| format!("reading results file {}", results.display()))?;
-    let v: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not valid JSON", results.display()))?;
+/// The error figures against the exact reference, per structure and Embree mode (runs with `--exact`).
+fn errors_table(s: &mut String, v: &Value) {
+    let mut lines = Vec::new();
+    let row = |scene: &str, rays: &str, tracer: &str, e: &Value| {
+        let n = |k: &str| e[k].as_u64().unwrap_or(0);
+        let self_hit = if n("secondary_rays") > 0 {
+            n("self_hit").to_string()
+        } else {
+            "–".into()
+        };
+        format!(
+            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
+            n("rays"),
+            n("false_miss"),
+            n("false_hit"),
+            n("wrong_prim"),
+            n("invalid_hit"),
+            n("t_outside"),
+            self_hit,
+            e["ulp_mean"].as_f64().unwrap_or(f64::NAN),
+            n("ulp_p99"),
+            n("ulp_max")
+        )
+    };
+    for r in v["records"].as_array().into_iter().flatten() {
+        if r["errors"].is_object() {
+            lines.push(row(
+                r["scene"]["name"].as_str().unwrap_or("?"),
+                r["rays"]["kind"].as_str().unwrap_or("?"),
+                r["accel"]["spec"].as_str().unwrap_or("?"),
+                &r["errors"],
+            ));
+        }
+    }
+    for e in v["embree_records"].as_array().into_iter().flatten() {
+        if e["errors"].is_object() {
+            lines.push(row(
+                e["scene"].as_str().unwrap_or("?"),
+                e["rays"].as_str().unwrap_or("?"),
+                e["mode"].as_str().unwrap_or("?"),
+                &e["errors"],
+            ));
+        }
+    }
+    if lines.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## Errors against the exact reference\n");
+    let _ = writeln!(
+        s,
+        "Exact: closed triangles, exact t compared with the ray's interval and rounded to nearest f32. A wrong primitive is a triangle farther than the exact closest (or not hit at all); invalid hits name a triangle the ray does not hit in its interval (t outside: the line crosses it, but at an exact t outside the interval); self-hits are invalid hits on the triangle a secondary ray leaves from.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | invalid | t outside | self-hit | mean ULP | p99 ULP | max ULP |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for l in lines {
+        let _ = writeln!(s, "{l}");
+    }
+}
+
+fn read_results(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading results file {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))
+}
+
+/// Draw the report of a run results file and/or a stress results file (either may be the stress
+/// file alone); returns the files written.
+pub fn draw_with(results: &Path, stress: Option<&Path>, out: &Path) -> Result<Vec<PathBuf>> {
+    let v = read_results(results)?;
+    if v["kind"] == "stress" {
+        let (md, mut written) = crate::stress::draw(&v, out)?;
+        let p = out.join("summary.md");
+        crate::results::write_text_atomic(&p, &md)?;
+        written.push(p);
+        return Ok(written);
+    }
+    let mut written = draw_run(&v, results, out)?;
+    if let Some(sp) = stress {
+        let sv = read_results(sp)?;
+        if sv["kind"] != "stress" {
+            bail!(
+                "{} is not a results file of `accel-bench stress` (kind = {})",
+                sp.display(),
+                sv["kind"]
+            );
+        }
+        let (md, w) = crate::stress::draw(&sv, out)?;
+        let p = out.join("summary.md");
+        let mut text = std::fs::read_to_string(&p).unwrap_or_default();
+        text.push('\n');
+        text.push_str(&md);
+        crate::results::write_text_atomic(&p, &text)?;
+        written.extend(w);
+    }
+    Ok(written)
+}
+
+fn draw_run(v: &Value, results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     if v["kind"] != "run" {
         bail!(
             "{} is not a results file of `accel-bench run` (kind = {})",
@@ -335,7 +551,7 @@ pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
             v["kind"]
         );
     }
-    let rows = rows(&v)?;
+    let rows = rows(v)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let machine = format!(
         "{}, {} cores, Embree {}",
@@ -345,14 +561,14 @@ pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     );
     let mut written = Vec::new();
     let md = out.join("summary.md");
-    crate::results::write_text_atomic(&md, &summary(&v, &rows))?;
+    crate::results::write_text_atomic(&md, &summary(v, &rows))?;
     written.push(md);
     if !rows.is_empty() {
         let p = out.join("time_ratio.svg");
         ratio_chart(&rows, &machine, &p)?;
         written.push(p);
         let p = out.join("time_vs_error.svg");
-        time_vs_error(&rows, &machine, &p)?;
+        time_vs_error(v, &rows, &machine, &p)?;
         written.push(p);
     }
     Ok(written)
@@ -360,7 +576,18 @@ pub fn draw(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 
 /// Run `report`.
 pub fn main(a: ReportArgs) -> Result<()> {
-    for p in draw(&a.results, &a.out)? {
+    let written = match &a.stress {
+        // `report --stress FILE` without a run results file: the stress report alone.
+        Some(s) if !a.results.exists() => {
+            eprintln!(
+                "note: {} does not exist; drawing the stress report only",
+                a.results.display()
+            );
+            draw_with(s, None, &a.out)?
+        }
+        s => draw_with(&a.results, s.as_deref(), &a.out)?,
+    };
+    for p in written {
         eprintln!("wrote {}", p.display());
     }
     Ok(())

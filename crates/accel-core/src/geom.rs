@@ -32,7 +32,15 @@ impl Ray {
         self.org + self.dir * t
     }
 
-    /// Whether every component is finite (`t_max` may be `+inf`) and the interval is ordered.
+    /// Whether every component is finite (`t_max` may be `+inf`), the direction is not zero and
+    /// the interval is ordered.
+    ///
+    /// The harness's one answer for every other ray (NaN/Inf in the origin or direction, a zero
+    /// direction of either sign, a NaN or infinite `t_min`, a NaN `t_max`, `t_min > t_max`) is
+    /// **no hit**, the exact reference's answer ([`crate::exact`]), in every structure: the batch
+    /// facade ([`crate::DynAccel`]) and brute force answer such rays themselves, before any
+    /// traversal. Embree's answers to them are recorded as Embree gives them.
+    #[inline]
     pub fn is_well_formed(&self) -> bool {
         self.org.is_finite()
             && self.dir.is_finite()

@@ -18,6 +18,7 @@ pub mod rays2d;
 pub mod registry;
 pub mod scene;
 pub mod spec;
+pub mod stress;
 pub mod structures;
 pub(crate) mod traversal;
 pub mod ulp;
