@@ -51,17 +51,9 @@ pub fn with_kernel(spec: &AccelSpec, kernel: KernelKind) -> AccelSpec {
     s
 }
 
-/// Format a spec back into `NAME[:key=value,...]`.
+/// Format a spec back into `NAME[:key=value,...]` (its `Display`).
 pub fn spec_string(spec: &AccelSpec) -> String {
-    if spec.params.is_empty() {
-        return spec.name.clone();
-    }
-    let kv: Vec<String> = spec
-        .params
-        .iter()
-        .map(|(k, v)| format!("{k}={v}"))
-        .collect();
-    format!("{}:{}", spec.name, kv.join(","))
+    spec.to_string()
 }
 
 /// The default specs of a correctness run: every 3-D structure but brute force with its default

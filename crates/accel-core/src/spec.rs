@@ -102,6 +102,17 @@ impl std::str::FromStr for AccelSpec {
     }
 }
 
+impl std::fmt::Display for AccelSpec {
+    /// `NAME` or `NAME:key=value,...`, the form it was parsed from (pairs in order).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.name)?;
+        for (i, (k, v)) in self.params.iter().enumerate() {
+            write!(f, "{}{k}={v}", if i == 0 { ':' } else { ',' })?;
+        }
+        Ok(())
+    }
+}
+
 /// A parameter set settable from `key=value` strings.
 pub trait ParamSet: Clone + Default + Serialize {
     /// Valid keys with a short description of their values.
