@@ -119,3 +119,40 @@ fn replay_of_a_fixed_bug_exits_0() {
     );
     assert!(text.contains("0x3f800000"), "t = 1 in hex: {text}");
 }
+
+/// Known failures found by `fuzz --seconds 120` (seed 1468131): Möller–Trumbore on grazing rays
+/// accepts a hit (f32 u, v on an edge) whose plane-equation t puts the point well outside the
+/// triangle, so brute force reports it and the structures, which never visit that far cell, do
+/// not (exact agrees with the structures: no hit). Ignored until the kernel is fixed; then
+/// `cargo test -p accel-bench --test fuzz_cli -- --ignored` must pass.
+#[test]
+#[ignore = "known Möller–Trumbore grazing-ray false hits (see tests/fuzz_repros)"]
+fn known_mt_repros_no_longer_reproduce() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_repros");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        let o = bench(&["replay", "--no-embree", p.to_str().unwrap()]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{} still reproduces:\n{}",
+            p.display(),
+            String::from_utf8_lossy(&o.stdout)
+        );
+        n += 1;
+    }
+    assert!(n > 0);
+}
+
+#[test]
+fn known_mt_repros_replay_as_files() {
+    // The committed repros load and replay (whatever the verdict), so the format stays readable.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_repros");
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        let o = bench(&["replay", "--no-embree", p.to_str().unwrap()]);
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{}", p.display());
+        assert!(String::from_utf8_lossy(&o.stdout).contains("bruteforce:kernel=mt"));
+    }
+}
