@@ -359,7 +359,8 @@ impl Run<'_> {
     }
 }
 
-/// Run `fuzz`: exit 0 when every structure was bit-exact, 1 on a mismatch, 2 on bad input.
+/// Run `fuzz`: exit 0 when every structure was bit-exact, 1 on a mismatch, 2 on bad input (or
+/// any other failure: set-up, Embree, writing files).
 pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     let setup = (|| -> Result<_> {
         if let Some(s) = a.seconds {
@@ -373,9 +374,15 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
         let specs = parse_specs(&a.accel)?;
         std::fs::create_dir_all(&a.out)
             .with_context(|| format!("creating the output folder {}", a.out.display()))?;
-        Ok(specs)
+        let device = if a.no_embree {
+            None
+        } else {
+            Some(repro::embree_device()?)
+        };
+        Ok((specs, device))
     })();
-    let specs = match setup {
+    // Exit code 1 means a mismatch, so every set-up failure (flags, folder, Embree) is 2.
+    let (specs, device) = match setup {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -407,11 +414,6 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
             (None, None) => unreachable!(),
         }
     );
-    let device = if a.no_embree {
-        None
-    } else {
-        Some(repro::embree_device()?)
-    };
     let pb = match a.cases {
         Some(c) => ProgressBar::new(c),
         None => ProgressBar::new_spinner(),
@@ -450,8 +452,12 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     while a.cases.is_none_or(|c| i < c) && deadline.is_none_or(|d| Instant::now() < d) {
         let case = case::generate(seed, i);
         let t = Instant::now();
-        run.case(&case, &pb)
-            .with_context(|| format!("case {i} of seed {seed}"))?;
+        if let Err(e) = run.case(&case, &pb) {
+            // Not a mismatch (exit 1): an internal failure such as an Embree build error.
+            pb.finish_and_clear();
+            eprintln!("error: case {i} of seed {seed}: {e:#}");
+            return Ok(ExitCode::from(2));
+        }
         let secs = t.elapsed().as_secs_f64();
         if run.summary.slowest_case.as_ref().is_none_or(|s| secs > s.1) {
             run.summary.slowest_case = Some((i, secs, case.recipe.clone()));
