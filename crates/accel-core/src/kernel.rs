@@ -65,6 +65,8 @@ pub struct MollerTrumbore;
 pub struct MtPre {
     org: Vec3,
     dir: Vec3,
+    /// The ray's own interval, which the f64 distance is tested against ([`plane_hit`]).
+    span: [f32; 2],
 }
 
 impl Kernel for MollerTrumbore {
@@ -76,6 +78,7 @@ impl Kernel for MollerTrumbore {
         MtPre {
             org: ray.org,
             dir: ray.dir,
+            span: [ray.t_min, ray.t_max],
         }
     }
 
@@ -101,7 +104,7 @@ impl Kernel for MollerTrumbore {
         }
         // The distance from the f64 plane equation, not `e2·q / det`: on slivers the f32 `det`
         // and `q` cancel and can even flip the sign of t (see [`plane_t`]).
-        let t = plane_hit(tri, p.org, p.dir, t_min, t_max)?;
+        let t = plane_hit(tri, p.org, p.dir, p.span, t_min, t_max)?;
         Some((t, u, v))
     }
 }
@@ -123,12 +126,12 @@ impl Kernel for MollerTrumbore {
 /// unless the exact hit lies within that bound of the interval's end.
 #[inline]
 pub fn plane_t(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<f32> {
-    plane_t_normal(tri, org, dir).map(|(t, _)| t)
+    plane_t_normal(tri, org, dir).map(|(t, _)| t as f32)
 }
 
-/// [`plane_t`] and the f64 normal `(v1 − v0) × (v2 − v0)` it used.
+/// [`plane_t`] before its rounding to f32, and the f64 normal `(v1 − v0) × (v2 − v0)` it used.
 #[inline]
-fn plane_t_normal(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<(f32, DVec3)> {
+fn plane_t_normal(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<(f64, DVec3)> {
     let v0 = tri[0].as_dvec3();
     let e1 = tri[1].as_dvec3() - v0;
     let e2 = tri[2].as_dvec3() - v0;
@@ -137,8 +140,8 @@ fn plane_t_normal(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<(f32, DVec3)>
     if den == 0.0 || !den.is_finite() {
         return None;
     }
-    let t = (n.dot(v0 - org.as_dvec3()) / den) as f32;
-    t.is_finite().then_some((t, n))
+    let t = n.dot(v0 - org.as_dvec3()) / den;
+    (t as f32).is_finite().then_some((t, n))
 }
 
 /// Relative distance, in units of `max |vertex − origin|∞`, by which a kernel's hit point may lie
@@ -160,10 +163,28 @@ pub const HIT_SLACK: f64 = 1.0 / 4_194_304.0;
 /// ulp of `|p − o|` along the ray. The test is in f64 on the accepted hit only (edge functions
 /// `((vⱼ − vᵢ) × (p − vᵢ))·n` against the tolerance times `|vⱼ − vᵢ|·|n|`, compared squared).
 ///
-/// Only a `t` in `[t_min, t_max]` is returned (tested before the proximity test).
+/// The interval is tested twice, before the proximity test: the unrounded f64 distance against the
+/// ray's own interval `span` (so a hit whose distance lies just outside the ray's interval is not
+/// accepted because it rounds onto `t_min` or `t_max`: a secondary ray's self-hit at t = −1e-46
+/// would round to −0 ≥ 0), and the rounded `t` against `[t_min, t_max]` (the ray's `t_min` and the
+/// closest hit so far, which a traversal passes as it shrinks). The answer for a (ray, triangle)
+/// pair therefore still does not depend on the bound a structure passes, except through the
+/// rounded comparison brute force makes too. Rounding is monotone and the bounds are f32, so the
+/// returned `t` lies in both intervals.
 #[inline]
-pub fn plane_hit(tri: &[Vec3; 3], org: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
-    let (t, n) = plane_t_normal(tri, org, dir)?;
+pub fn plane_hit(
+    tri: &[Vec3; 3],
+    org: Vec3,
+    dir: Vec3,
+    span: [f32; 2],
+    t_min: f32,
+    t_max: f32,
+) -> Option<f32> {
+    let (t64, n) = plane_t_normal(tri, org, dir)?;
+    if !(t64 >= span[0] as f64 && t64 <= span[1] as f64) {
+        return None;
+    }
+    let t = t64 as f32;
     if !(t >= t_min && t <= t_max) {
         return None;
     }
@@ -198,6 +219,8 @@ pub struct Watertight;
 pub struct WtPre {
     org: Vec3,
     dir: Vec3,
+    /// The ray's own interval, which the f64 distance is tested against ([`plane_hit`]).
+    span: [f32; 2],
     kx: usize,
     ky: usize,
     kz: usize,
@@ -228,6 +251,7 @@ impl Kernel for Watertight {
         WtPre {
             org: ray.org,
             dir: ray.dir,
+            span: [ray.t_min, ray.t_max],
             kx,
             ky,
             kz,
@@ -272,7 +296,7 @@ impl Kernel for Watertight {
         // sum cancels catastrophically (0.6 % error seen on the conference scene). The plane
         // equation is evaluated in f64 ([`plane_t`]): in f32 the normal of a thin sliver is only
         // good to ~ε/sin θ and put hits behind the origin at t > 0 (issue #7's sliver soup).
-        let t = plane_hit(tri, p.org, p.dir, t_min, t_max)?;
+        let t = plane_hit(tri, p.org, p.dir, p.span, t_min, t_max)?;
         let rcp = 1.0 / det;
         Some((t, v * rcp, w * rcp))
     }

@@ -98,10 +98,14 @@ fn t_is_compared_exactly_at_the_interval_ends() {
         Some(third)
     );
     assert_eq!(exact::triangle(&r3(third, 1.0), &t), None);
+    // The kernels compare their unrounded f64 distance with the ray's interval too, so they agree
+    // (before that fix they accepted the hit: its rounded t equals t_min).
     let k = Watertight::prepare(&r3(third, 1.0));
-    assert!(
-        Watertight::intersect(&k, &t, third, 1.0).is_some(),
-        "the kernel accepts what exact rejects: the point of the reference"
+    assert!(Watertight::intersect(&k, &t, third, 1.0).is_none());
+    let k = Watertight::prepare(&r3(0.0, third));
+    assert_eq!(
+        Watertight::intersect(&k, &t, 0.0, third).map(|h| h.0),
+        Some(third)
     );
 }
 
