@@ -4,7 +4,8 @@
 use crate::results;
 use crate::trace::{answers, compare, errors, Answers};
 use crate::validate::{
-    init_threads, load_scene, parse_quality, ray_generator, tolerance, SceneInfo, GENERATOR_SPEC,
+    init_threads, load_scene, parse_quality, ray_generator, tolerance, DeviceArgs, SceneInfo,
+    GENERATOR_SPEC,
 };
 use accel_core::exact::{ErrorFigures, Exact};
 use accel_core::rays::{RayKind, RaySet};
@@ -47,15 +48,9 @@ pub struct RunArgs {
     /// Skip brute force on scenes with more triangles than this (it would only measure N).
     #[arg(long, default_value_t = 20_000)]
     pub bruteforce_max_tris: usize,
-    /// Threads for validation tracing (timings are always single-threaded).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Embree ISA to pin.
-    #[arg(long, default_value = "avx2")]
-    pub isa: String,
-    /// Embree build quality.
-    #[arg(long, default_value = "high", value_parser = ["low", "medium", "high"])]
-    pub quality: String,
+    /// Threads and the Embree device.
+    #[command(flatten)]
+    pub device: DeviceArgs,
     /// Relative tolerance on t for the comparisons.
     #[arg(long, default_value_t = 1e-4)]
     pub tol_rel: f32,
@@ -303,8 +298,8 @@ fn counted(accel: &dyn DynAccel, rays: &RaySet) -> Vec<Counts> {
 
 /// Run the matrix.
 pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
-    init_threads(a.threads)?;
-    let quality = parse_quality(&a.quality)?;
+    init_threads(a.device.threads)?;
+    let quality = parse_quality(&a.device.quality)?;
     let kinds: Vec<RayKind> = a.rays.iter().map(|k| k.parse()).collect::<Result<_, _>>()?;
     let specs: Vec<AccelSpec> = a
         .accel
@@ -323,7 +318,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
         a.scene.clone()
     };
     let cfg = EmbreeConfig {
-        isa: a.isa.clone(),
+        isa: a.device.isa.clone(),
         threads: 1,
         quality,
         robust: false,
@@ -338,7 +333,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             version: device.version_string(),
             isa: device.isa().to_string(),
             threads: 1,
-            quality: a.quality.clone(),
+            quality: a.device.quality.clone(),
         },
         config: serde_json::json!({
             "count": a.count, "seed": a.seed, "repeats": a.repeats, "scenes": scenes,

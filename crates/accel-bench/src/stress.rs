@@ -5,7 +5,7 @@
 
 use crate::results;
 use crate::trace::Answers;
-use crate::validate::{init_threads, parse_quality};
+use crate::validate::{init_threads, parse_quality, DeviceArgs};
 use accel_core::accel::{par_intersect, par_occluded};
 use accel_core::exact::{ErrorFigures, Exact};
 use accel_core::rays::QueryKind;
@@ -44,15 +44,9 @@ pub struct StressArgs {
     /// List the generators and their keys, then exit.
     #[arg(long)]
     pub list: bool,
-    /// Threads for tracing (default: all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Embree ISA to pin.
-    #[arg(long, default_value = "avx2")]
-    pub isa: String,
-    /// Embree build quality.
-    #[arg(long, default_value = "high", value_parser = ["low", "medium", "high"])]
-    pub quality: String,
+    /// Threads and the Embree device.
+    #[command(flatten)]
+    pub device: DeviceArgs,
 }
 
 /// The default tracers: each structure with a `kernel` key once per kernel, the others as they are.
@@ -232,8 +226,8 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
         list();
         return Ok(ExitCode::SUCCESS);
     }
-    init_threads(a.threads)?;
-    let quality = parse_quality(&a.quality)?;
+    init_threads(a.device.threads)?;
+    let quality = parse_quality(&a.device.quality)?;
     let case_specs: Vec<String> = if a.cases.is_empty() {
         DEFAULT_SUITE.iter().map(|s| s.to_string()).collect()
     } else {
@@ -266,7 +260,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
         None
     } else {
         Some(Arc::new(EmbreeDevice::new(&EmbreeConfig {
-            isa: a.isa.clone(),
+            isa: a.device.isa.clone(),
             threads: 1,
             quality,
             robust: false,
@@ -281,7 +275,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
             version: d.version_string(),
             isa: d.isa().to_string(),
             threads: 1,
-            quality: a.quality.clone(),
+            quality: a.device.quality.clone(),
         }),
         config: serde_json::json!({
             "seed": a.seed, "cases": case_specs, "accels": accel_texts, "embree": !a.no_embree,

@@ -14,6 +14,20 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Instant;
 
+/// The thread and Embree options shared by `validate`, `run` and `stress`.
+#[derive(Args, Debug, Clone)]
+pub struct DeviceArgs {
+    /// Threads for tracing (default: all cores; timings are always single-threaded).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Embree ISA to pin (sse2, sse4.2, avx, avx2, avx512).
+    #[arg(long, default_value = "avx2")]
+    pub isa: String,
+    /// Embree build quality.
+    #[arg(long, default_value = "high", value_parser = ["low", "medium", "high"])]
+    pub quality: String,
+}
+
 /// Arguments of `validate`.
 #[derive(Args, Debug)]
 pub struct ValidateArgs {
@@ -41,15 +55,9 @@ pub struct ValidateArgs {
     /// Absolute tolerance on t (default: 1e-6 × scene diagonal).
     #[arg(long)]
     pub tol_abs: Option<f32>,
-    /// Threads for tracing (default: all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Embree ISA to pin (sse2, sse4.2, avx, avx2, avx512).
-    #[arg(long, default_value = "avx2")]
-    pub isa: String,
-    /// Embree build quality.
-    #[arg(long, default_value = "high", value_parser = ["low", "medium", "high"])]
-    pub quality: String,
+    /// Threads and the Embree device.
+    #[command(flatten)]
+    pub device: DeviceArgs,
     /// Also trace with the exact reference: add a comparison `exact` and the error figures of the
     /// structure and of Embree (fast and robust) against it.
     #[arg(long)]
@@ -196,7 +204,7 @@ pub struct ExactErrors {
 
 /// Run `validate`.
 pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
-    init_threads(a.threads)?;
+    init_threads(a.device.threads)?;
     let kind: RayKind = a.rays.parse()?;
     let spec: AccelSpec = a.accel.parse()?;
     if spec.name.starts_with("embree") {
@@ -207,7 +215,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         );
     }
     accel_core::spec::find_structure(&spec.name)?;
-    let quality = parse_quality(&a.quality)?;
+    let quality = parse_quality(&a.device.quality)?;
     let (scene, ray_cfg) = load_scene(dir, &a.scene)?;
     let tol = tolerance(&scene, a.tol_rel, a.tol_abs)?;
     eprintln!(
@@ -237,7 +245,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         accel_core::rays::generate_with(kind, &scene, a.count as usize, a.seed, gen, &ray_cfg)?;
 
     let cfg = EmbreeConfig {
-        isa: a.isa.clone(),
+        isa: a.device.isa.clone(),
         threads: 1,
         quality,
         robust: false,
@@ -302,7 +310,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
             version: device.version_string(),
             isa: device.isa().to_string(),
             threads: cfg.threads,
-            quality: a.quality.clone(),
+            quality: a.device.quality.clone(),
         },
         comparisons,
         errors_vs_exact: errors,

@@ -150,3 +150,29 @@ fn registry_round_trip() {
         &s,
     );
 }
+
+/// A scene a few ulps across far from the origin (found by the fuzzer: 46 s for 676 triangles):
+/// cells narrower than the fat width would each hold every triangle, so the resolution is capped
+/// by the fat width and the build stays tiny; the answers are still brute force's.
+#[test]
+fn tiny_scene_far_from_the_origin_is_not_subdivided_below_the_fat_width() {
+    let base = soup(400, 11);
+    let p: Vec<accel_core::Vec3> = base
+        .positions()
+        .iter()
+        .map(|v| *v * 0.3 + accel_core::Vec3::splat(4.0e6))
+        .collect();
+    let s = std::sync::Arc::new(accel_core::Scene::new("far", p, base.indices().to_vec()).unwrap());
+    let g = RGrid::<Watertight>::build(s.clone(), &RGridParams::default()).unwrap();
+    assert!(
+        g.stats().nodes <= 64,
+        "cells narrower than the fat width: {:?}",
+        g.stats()
+    );
+    check_specs(
+        &s,
+        &["rgrid", "rgrid:max_depth=3,max_prims=2", "grid"],
+        &rays(&s, 300, 4),
+        "far",
+    );
+}

@@ -53,6 +53,22 @@ pub fn resolution(ext: Vec3, n: usize, density: f64, max_axis: u32) -> [u32; 3] 
     })
 }
 
+/// `res` capped so that no cell is narrower than twice the fat width `eps` along an axis: cells
+/// that small gain nothing, since every triangle near one overlaps the fat boxes of its neighbours
+/// too (a scene a few ulps across far from the origin would otherwise get millions of cells that
+/// each hold every triangle). Only the chosen resolution changes, never what a cell holds, so the
+/// answers are unaffected.
+pub fn fat_limited(res: [u32; 3], ext: Vec3, eps: f32) -> [u32; 3] {
+    [0, 1, 2].map(|a| {
+        let cap = (ext[a] as f64 / (2.0 * eps as f64)).floor().max(1.0);
+        if cap < res[a] as f64 {
+            cap as u32
+        } else {
+            res[a]
+        }
+    })
+}
+
 /// The `n + 1` planes of `n` equal cells over `[lo, hi]`: `lo` and `hi` exactly, the interior ones
 /// interpolated in f64 and rounded once (non-decreasing).
 pub fn axis_planes(lo: f32, hi: f32, n: u32) -> Vec<f32> {

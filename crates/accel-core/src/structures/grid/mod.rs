@@ -59,7 +59,8 @@ use crate::geom::{Hit, Ray};
 use crate::kernel::Kernel;
 use crate::scene::Scene;
 use build::{
-    bytes_per_candidate, candidate_count, check_cell_count, fat_eps, fill, push_level, resolution,
+    bytes_per_candidate, candidate_count, check_cell_count, fat_eps, fat_limited, fill, push_level,
+    resolution,
 };
 use data::NONE;
 use params::MAX_RES_AXIS;
@@ -137,9 +138,15 @@ impl<K: Kernel> Build for Grid<K> {
     fn build(scene: Arc<Scene>, p: &GridParams) -> Result<Self, BuildError> {
         check_kernel::<K>(p.kernel)?;
         let n = scene.num_triangles();
+        let (lo, hi) = root_box(&scene);
+        let eps = fat_eps(&crate::geom::Aabb::new(lo, hi));
         let res = match p.res {
             Some(r) => r,
-            None => resolution(scene.bounds().extent(), n, p.density, MAX_RES_AXIS),
+            None => fat_limited(
+                resolution(scene.bounds().extent(), n, p.density, MAX_RES_AXIS),
+                hi - lo,
+                eps,
+            ),
         };
         let cells: u64 = res.iter().map(|&r| r as u64).product();
         let what = format!("grid of {}x{}x{} cells", res[0], res[1], res[2]);
@@ -149,8 +156,6 @@ impl<K: Kernel> Build for Grid<K> {
             what.clone(),
         )?;
         check_budget(&what, cells as f64 * 8.0, "mem_limit", p.mem_limit)?;
-        let (lo, hi) = root_box(&scene);
-        let eps = fat_eps(&crate::geom::Aabb::new(lo, hi));
         let mut planes = Vec::new();
         let level = push_level(&mut planes, lo, hi, res, 0, 0, NONE, eps);
         let soup = scene.triangle_soup();

@@ -19,8 +19,8 @@ use crate::kernel::{Kernel, KernelKind};
 use crate::scene::Scene;
 use crate::spec::{parse_bool, parse_kernel, parse_mem_limit, parse_value, ParamSet};
 use crate::structures::grid::build::{
-    bytes_per_candidate, candidate_count, check_cell_count, fat_eps, fill, push_level, resolution,
-    Filled,
+    bytes_per_candidate, candidate_count, check_cell_count, fat_eps, fat_limited, fill, push_level,
+    resolution, Filled,
 };
 use crate::structures::grid::data::{GridData, Level, NONE};
 use crate::structures::grid::params::{parse_density, MAX_RES_AXIS};
@@ -185,7 +185,11 @@ fn build_levels(
     p: &RGridParams,
 ) -> Result<Vec<Built>, BuildError> {
     let n = soup.len();
-    let res = resolution(hi - lo, n, p.top_density, MAX_RES_AXIS);
+    let res = fat_limited(
+        resolution(hi - lo, n, p.top_density, MAX_RES_AXIS),
+        hi - lo,
+        eps,
+    );
     let mut total_cells: u64 = res.iter().map(|&r| r as u64).product();
     let what = |cells: u64| format!("recursive grid of {cells} cells");
     check_cell_count(total_cells, "density", what(total_cells))?;
@@ -230,7 +234,11 @@ fn build_levels(
                 let clo = Vec3::from_array([0, 1, 2].map(|a| pp[a][c[a] as usize]));
                 let chi = Vec3::from_array([0, 1, 2].map(|a| pp[a][c[a] as usize + 1]));
                 let list = cell_list(&b.cells, local);
-                let r = resolution(chi - clo, list.len(), p.density, MAX_RES_AXIS);
+                let r = fat_limited(
+                    resolution(chi - clo, list.len(), p.density, MAX_RES_AXIS),
+                    chi - clo,
+                    eps,
+                );
                 if r == [1, 1, 1] {
                     return None;
                 }
