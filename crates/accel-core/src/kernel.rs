@@ -160,8 +160,9 @@ pub const HIT_SLACK: f64 = 1.0 / 4_194_304.0;
 /// therefore within `HIT_SLACK·max|vᵢ − o|∞` (a few ulps of the kernel's own coordinates) of its
 /// triangle — the bound the traversals' spatial slack is built on. Ordinary hits pass: the f32
 /// edge tests err by about an ulp of `|vᵢ − o|`, and rounding `t` to f32 moves the point by half an
-/// ulp of `|p − o|` along the ray. The test is in f64 on the accepted hit only (edge functions
-/// `((vⱼ − vᵢ) × (p − vᵢ))·n` against the tolerance times `|vⱼ − vᵢ|·|n|`, compared squared).
+/// ulp of `|p − o|` along the ray. The test is in f64 on the accepted hit only: the edge functions
+/// `((vⱼ − vᵢ) × (p − vᵢ))·n` say which edges p lies outside of, and the distance to the nearest
+/// such edge segment (squared) is compared with the tolerance.
 ///
 /// The interval is tested twice, before the proximity test: the unrounded f64 distance against the
 /// ray's own interval `span` (so a hit whose distance lies just outside the ray's interval is not
@@ -196,15 +197,26 @@ pub fn plane_hit(
         .map(|x| (*x - o).abs().max_element())
         .fold(0.0, f64::max);
     let tol = HIT_SLACK * reach;
-    let nn = n.length_squared();
+    // The distance from p to the closed triangle: 0 if p is inside every edge, else the distance
+    // to the nearest edge segment it lies outside of (the nearest point of a triangle to an
+    // outside point is on such an edge). Distances to the edge *lines* would not do: beyond the
+    // acute vertex of a sliver the lines' strips meet far from the triangle.
+    let mut best = f64::INFINITY;
     for i in 0..3 {
         let (a, b) = (v[i], v[(i + 1) % 3]);
         let e = b - a;
-        let s = e.cross(p - a).dot(n);
-        // Outside this edge by more than `tol`: s < 0 and s² > tol²·|e|²·|n|².
-        if s < 0.0 && s * s > tol * tol * e.length_squared() * nn {
-            return None;
+        if e.cross(p - a).dot(n) < 0.0 {
+            let ee = e.length_squared();
+            let k = if ee > 0.0 {
+                ((p - a).dot(e) / ee).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            best = best.min((p - (a + e * k)).length_squared());
         }
+    }
+    if best.is_finite() && best > tol * tol {
+        return None;
     }
     Some(t)
 }

@@ -43,7 +43,9 @@
 //!   edge tests), so a ray parallel to a face of the root box and an ulp outside it can hit a
 //!   wall lying in that face; no margin in `t` covers an error in space for a parallel ray. The
 //!   root clip and the stackless traversal's boxes are therefore enlarged by
-//!   [`crate::conservative::fat_width`] (κ·max|coordinate|).
+//!   [`crate::conservative::fat_width`] (κ·max|coordinate|) and by the ray's spatial slack κ·L
+//!   (the kernels' proximity bound is relative to |vertex − origin|, which exceeds the scene's
+//!   coordinates when the origin is far away).
 //! - **Early ray termination** (the notes' "if t_hit < t_split return"): a pending far subtree is
 //!   skipped only if `best + margin(best) < t_entry` of that subtree, so a hit found in the near
 //!   leaf at `t_split + δ` never stops the traversal before the far leaf, where a closer hit or
@@ -203,7 +205,10 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         // The root box enlarged by the fat width: a kernel may accept a hit point a few ulps
         // outside its triangle, hence outside the root box (a ray parallel to a face one ulp
         // outside it), which no margin in t covers.
-        let fat = Vec3::splat(self.fat);
+        // Also by the kernel's spatial slack κ·L, which grows with the ray's reach: from a far
+        // origin a kernel's hit point may lie farther outside its triangle than the scene-based fat
+        // width (found by the fuzzer: a ray from 1e6 away hitting a vertex of a one-leaf tree).
+        let fat = Vec3::splat(self.fat.max(ctx.sfat));
         ctx.clip_box(
             &(self.root.min - fat).to_array(),
             &(self.root.max + fat).to_array(),
@@ -459,7 +464,11 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             let d = &self.dfs[node as usize];
             c.node();
             // Empty subtrees have an inverted box.
-            if d.min[0] <= d.max[0] && ctx.clip_box(&d.min, &d.max, lo, hi).is_some() {
+            // The boxes carry the scene's fat width; widen them by the ray's spatial slack too
+            // (as the root clip does).
+            let w = ctx.sfat;
+            let (bmin, bmax) = (d.min.map(|x| x - w), d.max.map(|x| x + w));
+            if d.min[0] <= d.max[0] && ctx.clip_box(&bmin, &bmax, lo, hi).is_some() {
                 if let NodeView::Leaf { count, index } = self.layout.view(node) {
                     if self.leaf_any(&ctx, count, index, &mut mb, c) {
                         return true;
