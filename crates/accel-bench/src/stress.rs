@@ -470,29 +470,39 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
                     (None, None) => "?".into(),
                 }
             ),
-            Some(f) => println!(
-                "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>6} {:>9} {:>9.3} {:>6} {:>10} {:>6}",
-                r.case,
-                r.tracer,
-                f.rays,
-                f.exact_hits,
-                f.false_miss,
-                f.false_hit,
-                f.wrong_prim,
-                f.neighbour,
-                if f.secondary_rays > 0 {
-                    format!("{}/{}", f.self_hit, f.secondary_rays)
-                } else {
-                    "-".into()
-                },
-                f.ulp_mean,
-                f.ulp_p99,
-                f.ulp_max,
-                r.bruteforce_mismatches
-                    .map_or("-".into(), |n| n.to_string())
-            ),
+            Some(f) => {
+                let c = figure_cells(r, f, "-");
+                println!(
+                    "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
+                    r.case, r.tracer, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10]
+                )
+            }
         }
     }
+}
+
+/// The figure columns of one record, as printed in the table and in summary.md (`none` where a
+/// figure does not apply): rays, exact hits, false miss, false hit, wrong prim, neighbour,
+/// self-hit, ULP mean, p99, max, bit-exact mismatches against brute force.
+fn figure_cells(r: &StressRecord, f: &ErrorFigures, none: &str) -> [String; 11] {
+    [
+        f.rays.to_string(),
+        f.exact_hits.to_string(),
+        f.false_miss.to_string(),
+        f.false_hit.to_string(),
+        f.wrong_prim.to_string(),
+        f.neighbour.to_string(),
+        if f.secondary_rays > 0 {
+            format!("{}/{}", f.self_hit, f.secondary_rays)
+        } else {
+            none.into()
+        },
+        format!("{:.3}", f.ulp_mean),
+        f.ulp_p99.to_string(),
+        f.ulp_max.to_string(),
+        r.bruteforce_mismatches
+            .map_or(none.into(), |n| n.to_string()),
+    ]
 }
 
 /// Wrong answers of one record per ray: false misses plus false hits (self-hits included).
@@ -628,25 +638,10 @@ pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec
             (Some(f), _) => {
                 let _ = writeln!(
                     md,
-                    "| {} | `{}` | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} |",
+                    "| {} | `{}` | {} |",
                     r.case,
                     r.tracer,
-                    f.rays,
-                    f.exact_hits,
-                    f.false_miss,
-                    f.false_hit,
-                    f.wrong_prim,
-                    f.neighbour,
-                    if f.secondary_rays > 0 {
-                        format!("{}/{}", f.self_hit, f.secondary_rays)
-                    } else {
-                        "–".into()
-                    },
-                    f.ulp_mean,
-                    f.ulp_p99,
-                    f.ulp_max,
-                    r.bruteforce_mismatches
-                        .map_or("–".into(), |n| n.to_string())
+                    figure_cells(r, f, "–").join(" | ")
                 );
             }
             (None, Some(p)) => {
