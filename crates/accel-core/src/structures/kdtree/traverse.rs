@@ -90,7 +90,7 @@ impl<P> RayCtx<P> {
     /// Margin of a near/far decision within the interval `[tn, tf]` (finite after the root clip).
     #[inline(always)]
     fn node_margin(&self, tn: f32, tf: f32) -> f32 {
-        self.slack + KAPPA * tn.abs().max(tf.abs())
+        self.slack + KAPPA * max_or(tn.abs(), tf.abs())
     }
 
     /// The near/far decision at an inner node over `[tn, tf]`. The plane `split` stands for the
@@ -122,8 +122,10 @@ impl<P> RayCtx<P> {
             Step::Both {
                 near,
                 far,
-                near_tf: t_exit.min(tf).max(tn),
-                far_tn: t_enter.max(tn).min(tf),
+                // `t_exit`/`t_enter` may be NaN (origin on a slab face of a ±0 component):
+                // `min_or`/`max_or` then take the interval's own end, giving full intervals.
+                near_tf: max_or(min_or(t_exit, tf), tn),
+                far_tn: min_or(max_or(t_enter, tn), tf),
             }
         }
     }
@@ -134,6 +136,27 @@ impl<P> RayCtx<P> {
     #[inline(always)]
     fn clip_box(&self, min: &[f32; 3], max: &[f32; 3], lo: f32, hi: f32) -> Option<(f32, f32)> {
         crate::conservative::clip_slabs(&self.org, &self.inv, min, max, lo, hi, self.slack)
+    }
+}
+
+/// `a` if `a < b`, else `b` — so `b` when `a` is NaN. One `minss` on x86, where `f32::min` spends
+/// a few more instructions on NaN either side; the traversal only ever has a NaN in `a`.
+#[inline(always)]
+fn min_or(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `a` if `a > b`, else `b` — so `b` when `a` is NaN (see [`min_or`]).
+#[inline(always)]
+fn max_or(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 
