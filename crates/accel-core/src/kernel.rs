@@ -192,11 +192,6 @@ pub fn plane_hit(
     let o = org.as_dvec3();
     let p = o + dir.as_dvec3() * t as f64;
     let v = tri.map(|x| x.as_dvec3());
-    let reach = v
-        .iter()
-        .map(|x| (*x - o).abs().max_element())
-        .fold(0.0, f64::max);
-    let tol = HIT_SLACK * reach;
     // The distance from p to the closed triangle: 0 if p is inside every edge, else the distance
     // to the nearest edge segment it lies outside of (the nearest point of a triangle to an
     // outside point is on such an edge). Distances to the edge *lines* would not do: beyond the
@@ -215,8 +210,16 @@ pub fn plane_hit(
             best = best.min((p - (a + e * k)).length_squared());
         }
     }
-    if best.is_finite() && best > tol * tol {
-        return None;
+    if best.is_finite() {
+        // Outside some edge (rare: near-edge and grazing hits): compare with the tolerance.
+        let reach = v
+            .iter()
+            .map(|x| (*x - o).abs().max_element())
+            .fold(0.0, f64::max);
+        let tol = HIT_SLACK * reach;
+        if best > tol * tol {
+            return None;
+        }
     }
     Some(t)
 }
