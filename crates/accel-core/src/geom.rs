@@ -33,7 +33,7 @@ impl Ray {
     /// did not move), while any hit would lie at t > 2⁶⁴ times its distance. Above it, a component
     /// whose reciprocal overflows (|dᵢ| < 2⁻¹²⁸) moves less than 2⁻⁶⁴·L along its axis over the
     /// whole scene, which the traversals' spatial slabs and fat cells (κ·L, κ = 2⁻²⁰) cover.
-    pub const MIN_DIRECTION: f32 = 5.421_011e-20;
+    pub const MIN_DIRECTION: f32 = 1.0 / 18_446_744_073_709_551_616.0;
 
     /// The point at parameter `t`.
     pub fn at(&self, t: f32) -> Vec3 {

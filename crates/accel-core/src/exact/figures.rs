@@ -125,13 +125,16 @@ pub fn closest_figures(
             }
             continue;
         };
-        let valid = (h.prim as usize) < scene.num_triangles()
-            && exact_hit(ray, &scene.triangle(h.prim as usize)).is_some();
-        if !valid {
+        let tri =
+            ((h.prim as usize) < scene.num_triangles()).then(|| scene.triangle(h.prim as usize));
+        // The exact t* of the tracer's own triangle, if the ray hits it in its interval at all.
+        let h_exact = tri
+            .as_ref()
+            .and_then(|t| exact_hit(ray, t))
+            .map(|x| x.t_exact);
+        if h_exact.is_none() {
             f.invalid_hit += 1;
-            if (h.prim as usize) < scene.num_triangles()
-                && exact_line_t(ray, &scene.triangle(h.prim as usize)).is_some()
-            {
+            if tri.as_ref().is_some_and(|t| exact_line_t(ray, t).is_some()) {
                 f.t_outside += 1;
             }
             if h.prim == origin {
@@ -144,11 +147,8 @@ pub fn closest_figures(
         };
         ulps.push(ulp_distance(h.t, e.t));
         if h.prim != e.prim {
-            let tie = valid && {
-                let te = exact_hit(ray, &scene.triangle(e.prim as usize)).map(|x| x.t_exact);
-                let th = exact_hit(ray, &scene.triangle(h.prim as usize)).map(|x| x.t_exact);
-                te.is_some() && te == th
-            };
+            let tie = h_exact.is_some()
+                && exact_hit(ray, &scene.triangle(e.prim as usize)).map(|x| x.t_exact) == h_exact;
             if !tie {
                 if h.t.to_bits() == e.t.to_bits() {
                     f.neighbour += 1;

@@ -129,11 +129,11 @@ fn next_down(x: f64) -> f64 {
 }
 
 /// Pick the exact closest hit among candidates: the smallest exact `t*`, then the lowest id.
-fn resolve(ray: &Ray, tris: &[[Vec3; 3]], cands: &mut [Cand], exact: &mut u64) -> Option<Hit> {
+fn resolve(ray: &Ray, tris: &[[Vec3; 3]], cands: &[Cand], exact: &mut u64) -> Option<Hit> {
     let best_hi = cands.iter().map(|c| c.hi).fold(f64::INFINITY, f64::min);
-    let mut contenders: Vec<&mut Cand> = cands.iter_mut().filter(|c| c.lo <= best_hi).collect();
+    let contenders: Vec<&Cand> = cands.iter().filter(|c| c.lo <= best_hi).collect();
     if contenders.len() == 1 {
-        let c = &mut contenders[0];
+        let c = contenders[0];
         let t = match c.t {
             Some(t) => t,
             None => {
@@ -302,8 +302,7 @@ impl Exact {
                 (None, None) => {}
             }
         }
-        cands.retain(|k| k.lo <= best_hi);
-        let hit = resolve(ray, &self.tris, &mut cands, &mut exact);
+        let hit = resolve(ray, &self.tris, &cands, &mut exact);
         self.pairs.fetch_add(tested, Ordering::Relaxed);
         self.exact_calls.fetch_add(exact, Ordering::Relaxed);
         hit
