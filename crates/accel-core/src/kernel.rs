@@ -6,7 +6,7 @@
 //! No expression is contracted to FMA (Rust never fuses `a*b - c*d` on its own).
 
 use crate::geom::Ray;
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec3, Vec4};
 use serde::{Deserialize, Serialize};
 
 /// A ray/triangle test with per-ray precomputation.
@@ -24,6 +24,79 @@ pub trait Kernel: Copy + Default + Send + Sync + 'static {
         t_min: f32,
         t_max: f32,
     ) -> Option<(f32, f32, f32)>;
+
+    /// Per-lane state that [`Kernel::edges4`] hands to [`Kernel::finish`].
+    type Lanes: Copy;
+
+    /// The first stage of [`Kernel::intersect`] for the four triangles of `pack` at once: bit `i`
+    /// of the result is set when lane `i` (a lane of `valid`) may hit, to be decided by
+    /// [`Kernel::finish`]. A kernel without a 4-wide first stage passes every valid lane on.
+    fn edges4(pre: &Self::Pre, pack: &Tri4, valid: u32) -> (u32, Self::Lanes);
+
+    /// The rest of [`Kernel::intersect`] for lane `lane` of a pack whose triangle is `tri`:
+    /// together with [`Kernel::edges4`] exactly the operations of the scalar test, in the same
+    /// order, so the answer is bit for bit the scalar one.
+    fn finish(
+        pre: &Self::Pre,
+        tri: &[Vec3; 3],
+        lanes: &Self::Lanes,
+        lane: usize,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(f32, f32, f32)>;
+}
+
+/// Four triangles in structure-of-arrays form for the 4-wide kernels: `v[j][a]` holds coordinate
+/// `a` of vertex `j` of the four triangles, one per lane (SSE registers through glam's `Vec4`;
+/// glam falls back to scalar code where SSE2 is missing). Lanes past a leaf's end repeat its last
+/// triangle and are masked off by the caller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Tri4 {
+    /// `v[vertex][axis]`, lane `i` = triangle `i`.
+    pub v: [[Vec4; 3]; 3],
+}
+
+impl Tri4 {
+    /// Pack up to four triangles (at least one); missing lanes repeat the last one.
+    pub fn pack(tris: &[[Vec3; 3]]) -> Tri4 {
+        assert!(
+            !tris.is_empty() && tris.len() <= 4,
+            "1 to 4 triangles per pack"
+        );
+        let lane = |i: usize| tris[i.min(tris.len() - 1)];
+        let v = std::array::from_fn(|j| {
+            std::array::from_fn(|a| {
+                Vec4::new(lane(0)[j][a], lane(1)[j][a], lane(2)[j][a], lane(3)[j][a])
+            })
+        });
+        Tri4 { v }
+    }
+
+    /// The triangle in lane `lane` (0..4).
+    #[inline(always)]
+    pub fn tri(&self, lane: usize) -> [Vec3; 3] {
+        let l = lane & 3;
+        std::array::from_fn(|j| {
+            Vec3::new(
+                self.v[j][0].to_array()[l],
+                self.v[j][1].to_array()[l],
+                self.v[j][2].to_array()[l],
+            )
+        })
+    }
+}
+
+/// The lanes of a pack in `mask`, lowest first (reference order).
+#[inline(always)]
+pub fn lanes(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            l
+        })
+    })
 }
 
 /// Runtime choice of kernel, as named in structure parameters.
@@ -106,6 +179,25 @@ impl Kernel for MollerTrumbore {
         // and `q` cancel and can even flip the sign of t (see [`plane_t`]).
         let t = plane_hit(tri, p.org, p.dir, p.span, t_min, t_max)?;
         Some((t, u, v))
+    }
+
+    type Lanes = ();
+
+    #[inline(always)]
+    fn edges4(_: &MtPre, _: &Tri4, valid: u32) -> (u32, ()) {
+        (valid, ())
+    }
+
+    #[inline(always)]
+    fn finish(
+        p: &MtPre,
+        tri: &[Vec3; 3],
+        _: &(),
+        _: usize,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(f32, f32, f32)> {
+        Self::intersect(p, tri, t_min, t_max)
     }
 }
 
@@ -236,11 +328,84 @@ pub struct WtPre {
     dir: Vec3,
     /// The ray's own interval, which the f64 distance is tested against ([`plane_hit`]).
     span: [f32; 2],
-    kx: usize,
-    ky: usize,
-    kz: usize,
+    /// The permutation: `k[0]`, `k[1]` the sheared axes, `k[2]` the dominant one.
+    k: [usize; 3],
+    /// The origin's coordinates in permuted order.
+    o: [f32; 3],
     sx: f32,
     sy: f32,
+}
+
+impl WtPre {
+    /// The sheared 2-D coordinates of vertex `v` relative to the origin:
+    /// `(v[kx] − o[kx]) − sx·(v[kz] − o[kz])` and likewise for `ky` — the first stage of the test,
+    /// the same operations lane by lane in [`Watertight`]'s 4-wide version.
+    #[inline(always)]
+    fn shear(&self, v: Vec3) -> (f32, f32) {
+        let v = v.to_array();
+        let z = v[self.k[2]] - self.o[2];
+        (
+            (v[self.k[0]] - self.o[0]) - self.sx * z,
+            (v[self.k[1]] - self.o[1]) - self.sy * z,
+        )
+    }
+}
+
+/// The edge functions from the sheared coordinates, recomputed in f64 when one is exactly zero.
+#[inline(always)]
+fn wt_edges(a: (f32, f32), b: (f32, f32), c: (f32, f32)) -> [f32; 3] {
+    let ((ax, ay), (bx, by), (cx, cy)) = (a, b, c);
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        wt_edges_f64(a, b, c)
+    } else {
+        [u, v, w]
+    }
+}
+
+/// The f64 recomputation of [`wt_edges`] (rare: an edge function exactly zero in f32).
+#[cold]
+#[inline(never)]
+fn wt_edges_f64(a: (f32, f32), b: (f32, f32), c: (f32, f32)) -> [f32; 3] {
+    let (ax, ay, bx, by, cx, cy) = (
+        a.0 as f64, a.1 as f64, b.0 as f64, b.1 as f64, c.0 as f64, c.1 as f64,
+    );
+    [
+        (cx * by - cy * bx) as f32,
+        (ax * cy - ay * cx) as f32,
+        (bx * ay - by * ax) as f32,
+    ]
+}
+
+/// Whether the edge functions reject: mixed signs, or a zero or non-finite determinant.
+#[inline(always)]
+fn wt_rejects([u, v, w]: [f32; 3]) -> bool {
+    let det = u + v + w;
+    ((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0))
+        || det == 0.0
+        || !det.is_finite()
+}
+
+/// The distance and barycentrics of a triangle whose edge functions passed ([`wt_rejects`]).
+#[inline(always)]
+fn wt_finish(
+    p: &WtPre,
+    tri: &[Vec3; 3],
+    [u, v, w]: [f32; 3],
+    t_min: f32,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
+    // The edge tests are what makes the kernel watertight. The distance is taken from
+    // the plane equation t = n·(v0 − o) / n·d rather than from the sheared z coordinates
+    // (T / det of the paper): for long slivers seen at an angle far from the origin, the sheared
+    // sum cancels catastrophically (0.6 % error seen on the conference scene). The plane
+    // equation is evaluated in f64 ([`plane_t`]): in f32 the normal of a thin sliver is only
+    // good to ~ε/sin θ and put hits behind the origin at t > 0 (issue #7's sliver soup).
+    let t = plane_hit(tri, p.org, p.dir, p.span, t_min, t_max)?;
+    let rcp = 1.0 / (u + v + w);
+    Some((t, v * rcp, w * rcp))
 }
 
 impl Kernel for Watertight {
@@ -267,9 +432,8 @@ impl Kernel for Watertight {
             org: ray.org,
             dir: ray.dir,
             span: [ray.t_min, ray.t_max],
-            kx,
-            ky,
-            kz,
+            k: [kx, ky, kz],
+            o: [ray.org[kx], ray.org[ky], ray.org[kz]],
             sx: d[kx] / d[kz],
             sy: d[ky] / d[kz],
         }
@@ -277,43 +441,70 @@ impl Kernel for Watertight {
 
     #[inline]
     fn intersect(p: &WtPre, tri: &[Vec3; 3], t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
-        let a = tri[0] - p.org;
-        let b = tri[1] - p.org;
-        let c = tri[2] - p.org;
-        let (kx, ky, kz) = (p.kx, p.ky, p.kz);
-        let ax = a[kx] - p.sx * a[kz];
-        let ay = a[ky] - p.sy * a[kz];
-        let bx = b[kx] - p.sx * b[kz];
-        let by = b[ky] - p.sy * b[kz];
-        let cx = c[kx] - p.sx * c[kz];
-        let cy = c[ky] - p.sy * c[kz];
+        let e = wt_edges(p.shear(tri[0]), p.shear(tri[1]), p.shear(tri[2]));
+        if wt_rejects(e) {
+            return None;
+        }
+        wt_finish(p, tri, e, t_min, t_max)
+    }
+
+    /// The edge functions of each lane.
+    type Lanes = [[f32; 4]; 3];
+
+    #[inline(always)]
+    fn edges4(p: &WtPre, pack: &Tri4, valid: u32) -> (u32, [[f32; 4]; 3]) {
+        let (sx, sy) = (Vec4::splat(p.sx), Vec4::splat(p.sy));
+        let o = p.o.map(Vec4::splat);
+        let [kx, ky, kz] = p.k;
+        // The scalar test's shear, lane by lane: (v[kx] − o[kx]) − sx·(v[kz] − o[kz]).
+        let shear = |j: usize| {
+            let v = &pack.v[j];
+            let z = v[kz] - o[2];
+            ((v[kx] - o[0]) - sx * z, (v[ky] - o[1]) - sy * z)
+        };
+        let ((ax, ay), (bx, by), (cx, cy)) = (shear(0), shear(1), shear(2));
         let mut u = cx * by - cy * bx;
         let mut v = ax * cy - ay * cx;
         let mut w = bx * ay - by * ax;
-        if u == 0.0 || v == 0.0 || w == 0.0 {
-            let (ax, ay, bx, by, cx, cy) = (
-                ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        let zero = Vec4::ZERO;
+        let any_zero = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)).bitmask() & valid;
+        if any_zero != 0 {
+            // As the scalar test: those lanes' edge functions again in f64.
+            let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
+            let (axa, aya, bxa, bya, cxa, cya) = (
+                ax.to_array(),
+                ay.to_array(),
+                bx.to_array(),
+                by.to_array(),
+                cx.to_array(),
+                cy.to_array(),
             );
-            u = (cx * by - cy * bx) as f32;
-            v = (ax * cy - ay * cx) as f32;
-            w = (bx * ay - by * ax) as f32;
+            for l in lanes(any_zero) {
+                [ua[l], va[l], wa[l]] =
+                    wt_edges_f64((axa[l], aya[l]), (bxa[l], bya[l]), (cxa[l], cya[l]));
+            }
+            (u, v, w) = (Vec4::from(ua), Vec4::from(va), Vec4::from(wa));
         }
-        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-            return None;
-        }
+        let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
+        let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
         let det = u + v + w;
-        if det == 0.0 || !det.is_finite() {
-            return None;
-        }
-        // The edge tests above are what makes the kernel watertight. The distance is taken from
-        // the plane equation t = n·(v0 − o) / n·d rather than from the sheared z coordinates
-        // (T / det of the paper): for long slivers seen at an angle far from the origin, the sheared
-        // sum cancels catastrophically (0.6 % error seen on the conference scene). The plane
-        // equation is evaluated in f64 ([`plane_t`]): in f32 the normal of a thin sliver is only
-        // good to ~ε/sin θ and put hits behind the origin at t > 0 (issue #7's sliver soup).
-        let t = plane_hit(tri, p.org, p.dir, p.span, t_min, t_max)?;
-        let rcp = 1.0 / det;
-        Some((t, v * rcp, w * rcp))
+        // `det.abs() < inf` is false for ±inf and NaN: the scalar `!det.is_finite()`.
+        let ok = det.cmpne(zero) & det.abs().cmplt(Vec4::INFINITY);
+        let pass = ok.bitmask() & !(neg & pos).bitmask() & valid;
+        (pass, [u.to_array(), v.to_array(), w.to_array()])
+    }
+
+    #[inline(always)]
+    fn finish(
+        p: &WtPre,
+        tri: &[Vec3; 3],
+        e: &[[f32; 4]; 3],
+        lane: usize,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(f32, f32, f32)> {
+        let l = lane & 3;
+        wt_finish(p, tri, [e[0][l], e[1][l], e[2][l]], t_min, t_max)
     }
 }
 

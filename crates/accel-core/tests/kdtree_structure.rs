@@ -171,8 +171,11 @@ fn compact_single_prim_leaves_store_the_id() {
         .filter(|&i| matches!(t.layout().view(i), NodeView::Leaf { count: 1, .. }))
         .count();
     assert!(singles > 0);
-    // Compact single-primitive leaves use no reference entry; wide ones do.
-    assert_eq!(t.reference_ids().len() + singles, w.reference_ids().len());
+    // Compact single-primitive leaves use no reference slot; wide ones a pack of four slots.
+    assert_eq!(
+        t.reference_ids().len() + 4 * singles,
+        w.reference_ids().len()
+    );
     assert_eq!(t.kd_stats().references, w.kd_stats().references);
 }
 

@@ -1,6 +1,13 @@
 //! From the builder's [`BuildNode`] tree to the node array of a layout, the reference arrays
-//! (primitive ids and triangle copies in leaf order) and, for the stackless shadow traversal, the
-//! DFS array of per-node boxes and skip pointers.
+//! (primitive ids in leaf order and the leaves' triangles packed four to a [`Tri4`]) and, for the
+//! stackless shadow traversal, the DFS array of per-node boxes and skip pointers.
+//!
+//! **Leaf layout.** A leaf with `n` references owns `⌈n/4⌉` consecutive packs; its reference
+//! offset is a multiple of 4 (pack `offset/4` is its first), and the id array is padded to the same
+//! groups of four (padding lanes repeat the leaf's last id and triangle and are never tested). The
+//! packs are copies of the scene's triangles in leaf order, tested four at a time by the kernel's
+//! 4-wide first stage ([`crate::kernel::Kernel::edges4`]); with the 8-byte node a leaf of one
+//! primitive stores its id in the node and is tested from the scene's triangle array instead.
 
 use super::node::{
     check_leaf_count, is_representable, nearest_representable, plane_fuzz, KdLayout,
@@ -8,6 +15,7 @@ use super::node::{
 use super::BuildNode;
 use crate::accel::BuildError;
 use crate::geom::Aabb;
+use crate::kernel::Tri4;
 use glam::Vec3;
 
 /// Deepest tree the fixed-size traversal stack supports.
@@ -33,10 +41,10 @@ const _: () = assert!(std::mem::size_of::<DfsNode>() == 28);
 pub struct Flat<L: KdLayout> {
     /// The node array.
     pub layout: L,
-    /// Primitive id of each reference, in leaf order.
+    /// Primitive id of each reference, in leaf order, each leaf padded to a multiple of 4.
     pub ref_ids: Vec<u32>,
-    /// Triangle of each reference, in leaf order (a copy for locality).
-    pub ref_tris: Vec<[Vec3; 3]>,
+    /// The references' triangles, four to a pack, in the same order (`ref_ids.len() / 4` packs).
+    pub packs: Vec<Tri4>,
     /// Maximum leaf depth.
     pub depth: u32,
     /// Inner nodes whose split is stored as the nearest representable value instead of the
@@ -60,7 +68,7 @@ pub fn flatten<L: KdLayout>(tree: &BuildNode, tris: &[[Vec3; 3]]) -> Result<Flat
     let mut f = Flat {
         layout: L::new(),
         ref_ids: Vec::new(),
-        ref_tris: Vec::new(),
+        packs: Vec::new(),
         depth: 0,
         inexact: 0,
     };
@@ -97,8 +105,13 @@ fn rec<L: KdLayout>(
             } else {
                 let off = u32::try_from(f.ref_ids.len())
                     .map_err(|_| bad("more than 2^32 references".into()))?;
-                f.ref_ids.extend_from_slice(prims);
-                f.ref_tris.extend(prims.iter().map(|&p| tris[p as usize]));
+                for chunk in prims.chunks(4) {
+                    let last = chunk[chunk.len() - 1];
+                    f.ref_ids
+                        .extend((0..4).map(|l| chunk.get(l).copied().unwrap_or(last)));
+                    let t: Vec<[Vec3; 3]> = chunk.iter().map(|&p| tris[p as usize]).collect();
+                    f.packs.push(Tri4::pack(&t));
+                }
                 Ok(f.layout.push_leaf(count, off))
             }
         }

@@ -63,8 +63,10 @@ pub struct KdTree<K: Kernel, L: KdLayout> {
     pub(crate) scene: Arc<Scene>,
     pub(crate) params: KdParams,
     pub(crate) layout: L,
+    /// Reference ids in leaf order, each leaf padded to a multiple of 4 (see [`flatten`]).
     pub(crate) ref_ids: Vec<u32>,
-    pub(crate) ref_tris: Vec<[Vec3; 3]>,
+    /// The references' triangles, four to a pack (see [`flatten`]).
+    pub(crate) packs: Vec<crate::kernel::Tri4>,
     pub(crate) soup: Vec<[Vec3; 3]>,
     pub(crate) dfs: Vec<DfsNode>,
     pub(crate) root: Aabb,
@@ -153,7 +155,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             params: *params,
             layout: f.layout,
             ref_ids: f.ref_ids,
-            ref_tris: f.ref_tris,
+            packs: f.packs,
             soup,
             dfs: Vec::new(),
             root,
@@ -214,8 +216,9 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         &self.layout
     }
 
-    /// Primitive ids of the references, in leaf order (single-primitive leaves of the compact
-    /// layout store their id in the node instead).
+    /// Primitive ids of the references, in leaf order, each leaf padded to a multiple of four
+    /// with its last id (single-primitive leaves of the compact layout store their id in the
+    /// node instead).
     pub fn reference_ids(&self) -> &[u32] {
         &self.ref_ids
     }

@@ -90,7 +90,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         let mut s = KdStats {
             node_bytes: (self.layout.len() * L::NODE_BYTES) as u64,
             reference_bytes: (self.ref_ids.len() * 4
-                + self.ref_tris.len() * std::mem::size_of::<[Vec3; 3]>())
+                + self.packs.len() * std::mem::size_of::<crate::kernel::Tri4>())
                 as u64,
             triangle_bytes: (self.soup.len() * std::mem::size_of::<[Vec3; 3]>()) as u64,
             dfs_bytes: (self.dfs.len() * std::mem::size_of::<super::DfsNode>()) as u64,
@@ -228,7 +228,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                         if index as usize != ref_cursor {
                             return Err(format!("leaf {i}: reference offset {index}, expected {ref_cursor} (not contiguous)"));
                         }
-                        ref_cursor += count as usize;
+                        ref_cursor += (count as usize).div_ceil(4) * 4;
                         if ref_cursor > self.ref_ids.len() {
                             return Err(format!(
                                 "leaf {i}: references {index}..{ref_cursor} beyond the array ({})",
@@ -259,14 +259,15 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                 n - next as usize
             ));
         }
-        if ref_cursor != self.ref_ids.len() || self.ref_tris.len() != self.ref_ids.len() {
+        if ref_cursor != self.ref_ids.len() || self.packs.len() * 4 != self.ref_ids.len() {
             return Err(format!(
-                "leaves use {ref_cursor} references; the id array has {}, the triangle array {}",
+                "leaves use {ref_cursor} reference slots; the id array has {}, the packs {}",
                 self.ref_ids.len(),
-                self.ref_tris.len()
+                self.packs.len() * 4
             ));
         }
-        for (k, (&id, tri)) in self.ref_ids.iter().zip(&self.ref_tris).enumerate() {
+        for (k, &id) in self.ref_ids.iter().enumerate() {
+            let tri = self.packs[k / 4].tri(k % 4);
             let s = &self.soup[id as usize];
             if tri
                 .iter()

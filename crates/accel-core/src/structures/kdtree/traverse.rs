@@ -262,6 +262,35 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         }
     }
 
+    /// The lanes of pack `g` of a leaf to test: the leaf's `count` references from reference
+    /// slot `4·g` on (the last pack of a leaf is partly padding), less those the mailbox has seen
+    /// (checked in reference order, as the scalar loop would).
+    #[inline(always)]
+    fn pack_lanes<const MB: bool, C: Counters>(
+        &self,
+        first: usize,
+        g: usize,
+        end: usize,
+        mb: &mut Mailbox<MB>,
+        c: &mut C,
+    ) -> (u32, [u32; 4]) {
+        let base = (first + g) * 4;
+        let n = (end - base).min(4);
+        let ids: [u32; 4] = std::array::from_fn(|l| self.ref_ids[base + (l & 3).min(n - 1)]);
+        let mut valid = (1u32 << n) - 1;
+        if MB {
+            for l in 0..n {
+                if mb.seen(ids[l]) {
+                    valid &= !(1 << l);
+                }
+            }
+        }
+        for _ in 0..valid.count_ones() {
+            c.prim();
+        }
+        (valid, ids)
+    }
+
     #[inline(always)]
     fn leaf_closest<const MB: bool, C: Counters>(
         &self,
@@ -275,10 +304,24 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         c.leaf();
         if L::INLINE_SINGLE && count == 1 {
             self.test_closest(ctx, index, &self.soup[index as usize], best, mb, c);
-        } else {
-            let r = index as usize..index as usize + count as usize;
-            for (&id, tri) in self.ref_ids[r.clone()].iter().zip(&self.ref_tris[r]) {
-                self.test_closest(ctx, id, tri, best, mb, c);
+            return;
+        }
+        // Packs of four in reference order; within a pack the lanes that pass the 4-wide first
+        // stage finish in lane order with the shrinking best distance: the scalar loop's answers.
+        let first = index as usize / 4;
+        let end = index as usize + count as usize;
+        for g in 0..(count as usize).div_ceil(4) {
+            let (valid, ids) = self.pack_lanes(first, g, end, mb, c);
+            let pack = &self.packs[first + g];
+            let (pass, lanes) = K::edges4(&ctx.pre, pack, valid);
+            for l in crate::kernel::lanes(pass) {
+                let tri = pack.tri(l);
+                if let Some((t, u, v)) = K::finish(&ctx.pre, &tri, &lanes, l, ctx.t_min, best.t) {
+                    let id = ids[l];
+                    if t < best.t || id < best.prim {
+                        *best = Best { t, prim: id, u, v };
+                    }
+                }
             }
         }
     }
@@ -293,22 +336,28 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         c: &mut C,
     ) -> bool {
         c.leaf();
-        let mut test = |id: u32, tri: &[Vec3; 3]| {
-            if mb.seen(id) {
+        if L::INLINE_SINGLE && count == 1 {
+            if mb.seen(index) {
                 return false;
             }
             c.prim();
-            K::intersect(&ctx.pre, tri, ctx.t_min, ctx.t_max).is_some()
-        };
-        if L::INLINE_SINGLE && count == 1 {
-            test(index, &self.soup[index as usize])
-        } else {
-            let r = index as usize..index as usize + count as usize;
-            self.ref_ids[r.clone()]
-                .iter()
-                .zip(&self.ref_tris[r])
-                .any(|(&id, tri)| test(id, tri))
+            let tri = &self.soup[index as usize];
+            return K::intersect(&ctx.pre, tri, ctx.t_min, ctx.t_max).is_some();
         }
+        let first = index as usize / 4;
+        let end = index as usize + count as usize;
+        for g in 0..(count as usize).div_ceil(4) {
+            let (valid, _) = self.pack_lanes(first, g, end, mb, c);
+            let pack = &self.packs[first + g];
+            let (pass, lanes) = K::edges4(&ctx.pre, pack, valid);
+            for l in crate::kernel::lanes(pass) {
+                let tri = pack.tri(l);
+                if K::finish(&ctx.pre, &tri, &lanes, l, ctx.t_min, ctx.t_max).is_some() {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Closest hit, iterative near/far traversal with an explicit stack.

@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Where a structure's trace time goes, in instructions and simulated cache misses per ray (valgrind's
+# cachegrind; repeatable whatever else the machine is doing), split by source file: traversal
+# (the structure's own code), triangle tests (kernel.rs and the SIMD leaf code) and the rest,
+# divided by the per-ray counters into instructions per node step and per triangle test.
+#
+#   bash scripts/breakdown.sh SCENE SPEC RAYS COUNT     e.g.  ../shared/scenes/stanford_bunny.obj kdtree primary 5000
+#
+# The trace is run once and twice under cachegrind and the two profiles are subtracted, so build
+# and ray generation cancel out. The binary is built without -C target-cpu=native (valgrind
+# cannot run AVX-512). D1 misses are for cachegrind's simulated 48 KiB L1 data cache (its last
+# level is the host's 480 MiB L3, which nothing misses here).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+if [ "$#" -ne 4 ]; then
+    echo "usage: bash scripts/breakdown.sh SCENE SPEC primary|shadow|diffuse|random COUNT" >&2
+    exit 2
+fi
+command -v valgrind > /dev/null || { echo "valgrind is not installed (apt-get install valgrind)" >&2; exit 2; }
+cargo build --release -q -p accel-bench --example trace_profile
+out=target/breakdown
+mkdir -p "$out"
+for r in 1 2; do
+    valgrind --tool=cachegrind --cache-sim=yes --cachegrind-out-file="$out/cg.$r" \
+        ./target/release/examples/trace_profile "$1" "$2" "$3" "$4" "$r" > "$out/stdout.$r" 2> "$out/log.$r"
+done
+python3 - "$out" "$4" << 'EOF'
+import re, sys
+out, count = sys.argv[1], int(sys.argv[2])
+
+def load(path):
+    events, fl, fn, acc = None, None, None, {}
+    for line in open(path):
+        if line.startswith("events:"):
+            events = line.split()[1:]
+        elif line.startswith("fl="):
+            fl = line[3:].strip()
+        elif line.startswith("fn="):
+            fn = line[3:].strip()
+        elif line[:1].isdigit() and fn:
+            v = [int(x) for x in line.split()[1:]]
+            a = acc.setdefault((fl, fn), [0] * len(events))
+            for i, x in enumerate(v):
+                a[i] += x
+    return events, acc
+
+ev, one = load(f"{out}/cg.1")
+_, two = load(f"{out}/cg.2")
+ir, d1 = ev.index("Ir"), ev.index("D1mr")
+# Triangle tests: the kernels' functions and the SIMD leaf code (whatever file their inlined lines
+# come from); traversal: everything else inside the batch entry points (the structure's loop with
+# what it inlined). Allocation and copying by the harness around the trace are left out.
+groups = {"traversal": [0, 0], "triangle tests": [0, 0]}
+for key in set(one) | set(two):
+    fl, fn = key
+    a, b = one.get(key, [0] * len(ev)), two.get(key, [0] * len(ev))
+    d = [y - x for x, y in zip(a, b)]
+    if "Kernel>::intersect" in fn or "plane_hit" in fn or fl.endswith("leaf.rs") or "::leaf::" in fn:
+        g = "triangle tests"
+    elif "_batch" in fn:
+        g = "traversal"
+    else:
+        continue
+    groups[g][0] += d[ir]
+    groups[g][1] += d[d1]
+stdout = open(f"{out}/stdout.1").read()
+m = re.search(r"nodes ([\d.]+), leaves ([\d.]+), prims ([\d.]+)", stdout)
+nodes, leaves, prims = (float(x) for x in m.groups())
+print(stdout.strip())
+tot_ir = sum(g[0] for g in groups.values()) / count
+tot_d1 = sum(g[1] for g in groups.values()) / count
+print(f"instructions per ray: {tot_ir:.0f}; D1 read misses per ray: {tot_d1:.2f}")
+for g, (i, m1) in groups.items():
+    print(f"  {g:15} {i / count:8.0f} instr/ray  {m1 / count:6.2f} D1 misses/ray")
+t, k = groups["traversal"][0] / count, groups["triangle tests"][0] / count
+if nodes + leaves > 0:
+    print(f"  per node visit (inner or leaf): {t / (nodes + leaves):.1f} instructions")
+if prims > 0:
+    print(f"  per triangle test: {k / prims:.1f} instructions")
+EOF
