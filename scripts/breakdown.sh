@@ -48,15 +48,17 @@ def load(path):
 ev, one = load(f"{out}/cg.1")
 _, two = load(f"{out}/cg.2")
 ir, d1 = ev.index("Ir"), ev.index("D1mr")
-# Triangle tests: the kernels' functions and the SIMD leaf code (whatever file their inlined lines
-# come from); traversal: everything else inside the batch entry points (the structure's loop with
-# what it inlined). Allocation and copying by the harness around the trace are left out.
+# Triangle tests: the kernels' functions, and the lines of kernel.rs and of glam's Vec4 (the
+# 4-wide first stage) inlined into the batch entry points; traversal: everything else inside the
+# batch entry points (the structure's loop, leaf fetch included). Allocation and copying by the
+# harness around the trace are left out.
 groups = {"traversal": [0, 0], "triangle tests": [0, 0]}
 for key in set(one) | set(two):
     fl, fn = key
     a, b = one.get(key, [0] * len(ev)), two.get(key, [0] * len(ev))
     d = [y - x for x, y in zip(a, b)]
-    if "Kernel>::intersect" in fn or "plane_hit" in fn or fl.endswith("leaf.rs") or "::leaf::" in fn:
+    kernel_line = fl.endswith("/kernel.rs") or fl.endswith("/vec4.rs") or fl.endswith("/bvec4a.rs")
+    if "Kernel>::" in fn or "plane_hit" in fn or "wt_" in fn or ("_batch" in fn and kernel_line):
         g = "triangle tests"
     elif "_batch" in fn:
         g = "traversal"

@@ -73,6 +73,8 @@ pub struct KdTree<K: Kernel, L: KdLayout> {
     /// Fat width of the root box ([`crate::conservative::fat_width`]): the root clip and the
     /// stackless traversal's boxes are enlarged by it.
     pub(crate) fat: f32,
+    /// Largest coordinate magnitude of the root box (the traversal's slab width grows with it).
+    pub(crate) coord_max: f32,
     pub(crate) depth: u32,
     pub(crate) inexact_splits: usize,
     _k: PhantomData<K>,
@@ -160,6 +162,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             dfs: Vec::new(),
             root,
             fat: crate::conservative::fat_width(&root),
+            coord_max: root.min.abs().max(root.max.abs()).max_element(),
             depth: f.depth,
             inexact_splits: f.inexact,
             _k: PhantomData,

@@ -139,6 +139,14 @@ pub struct KdParams {
     pub mailbox: bool,
     /// Ray/triangle kernel.
     pub kernel: KernelKind,
+    /// Conservative traversal (planes as slabs, margins, fat root): bit-exact with brute force.
+    /// `false` is the notes' plain pseudocode in float, kept to measure the price of exactness.
+    #[serde(default = "yes")]
+    pub exact: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for KdParams {
@@ -171,6 +179,7 @@ impl KdParams {
         shadow: ShadowTraversal::Stack,
         mailbox: false,
         kernel: KernelKind::Watertight,
+        exact: true,
     };
 
     /// The notes' costs t_t : t_i = 1 : 80, with the notes' empty-space cut-off rule.
@@ -270,6 +279,10 @@ impl ParamSet for KdParams {
         ("shadow", "stack|stackless"),
         ("mailbox", "true|false"),
         ("kernel", "mt|watertight"),
+        (
+            "exact",
+            "true|false (false: plain float traversal without margins, not bit-exact)",
+        ),
     ];
 
     fn set(&mut self, key: &str, v: &str) -> Result<(), String> {
@@ -378,6 +391,7 @@ impl ParamSet for KdParams {
             }
             "mailbox" => self.mailbox = parse_bool(v)?,
             "kernel" => self.kernel = crate::spec::parse_kernel(v)?,
+            "exact" => self.exact = parse_bool(v)?,
             _ => unreachable!("key checked against KEYS"),
         }
         Ok(())

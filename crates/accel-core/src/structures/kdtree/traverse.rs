@@ -11,7 +11,7 @@
 //! conservative wherever floating point could make it skip a cell the ray touches:
 //!
 //! - **Near/far** is chosen by the sign of the direction component (`-0.0` counts as negative).
-//!   Each plane stands for a thin slab (the stored split ± [`plane_fuzz`], which also covers a
+//!   Each plane stands for a thin slab (the stored split ± [`plane_fuzz`](super::node::plane_fuzz), which also covers a
 //!   builder's plane that the 8-byte node could not store exactly, see [`super::node`]); a child
 //!   is skipped only when the ray's interval ends before the slab (near only) or starts after it
 //!   (far only), with a margin. A ray parallel to a plane (`1/d = ±inf`) stays on the side of
@@ -56,7 +56,7 @@
 //! direct-mapped table of recently tested primitive ids.
 
 use super::flatten::MAX_DEPTH;
-use super::node::{plane_fuzz, KdLayout, NodeView};
+use super::node::{KdLayout, NodeView};
 use super::KdTree;
 use crate::accel::Counters;
 use crate::geom::{Hit, Ray};
@@ -70,13 +70,20 @@ struct RayCtx<P> {
     pre: P,
     org: [f32; 3],
     inv: [f32; 3],
+    /// Per axis, the offsets `c` with which `(split + c)·inv` is where the ray enters (`enter`)
+    /// and leaves (`exit`) the slab of half-width [`RayCtx::half_width`] around plane `split`:
+    /// `−o − D` and `−o + D`, swapped for a negative direction component (`-0.0` included).
+    enter: [f32; 3],
+    exit: [f32; 3],
     neg: [bool; 3],
     t_min: f32,
     t_max: f32,
-    /// Absolute part of the margin: κ_abs·L/|d|∞.
+    /// Absolute part of the margin: κ_abs·L/|d|∞ (0 with `exact=false`).
     slack: f32,
-    /// Spatial half-width added to every plane's slab: κ·L, covering how far (in space) the
-    /// kernel's accepted hit point may lie off its triangle (see the module docs).
+    /// Relative part of the margin: κ (0 with `exact=false`).
+    kappa: f32,
+    /// Spatial half-width added to the root box and the stackless boxes: κ·L, covering how far (in
+    /// space) the kernel's accepted hit point may lie off its triangle (see the module docs).
     sfat: f32,
 }
 
@@ -84,18 +91,30 @@ impl<P> RayCtx<P> {
     /// Margin of early termination around distance `t`.
     #[inline(always)]
     fn margin(&self, t: f32) -> f32 {
-        self.slack + KAPPA * t.abs()
+        self.slack + self.kappa * t.abs()
     }
 
     /// Margin of a near/far decision within the interval `[tn, tf]` (finite after the root clip).
     #[inline(always)]
     fn node_margin(&self, tn: f32, tf: f32) -> f32 {
-        self.slack + KAPPA * max_or(tn.abs(), tf.abs())
+        self.slack + self.kappa * max_or(tn.abs(), tf.abs())
+    }
+
+    /// The half-width `D` of every plane's slab for a ray of reach `L` in a tree whose root box has
+    /// largest coordinate magnitude `M`: `2⁻¹⁹·(M + L)` plus a few denormals. It covers, with a
+    /// factor of two to spare, the builder's plane's distance from the stored one
+    /// ([`plane_fuzz`](super::node::plane_fuzz) ≤ 2⁻²¹·M), the kernel's spatial slack
+    /// (κ·L = 2⁻²⁰·L) and the rounding of the offsets and crossings (≤ 2⁻²³·(3M + 2L), since
+    /// every split lies within the root box and every origin coordinate within L of it). See the
+    /// module docs.
+    #[inline(always)]
+    fn half_width(m: f32, reach: f32) -> f32 {
+        (m + reach) * (1.0 / 524_288.0) + f32::from_bits(16)
     }
 
     /// The near/far decision at an inner node over `[tn, tf]`. The plane `split` stands for the
-    /// slab `[split − δ, split + δ]` (δ = [`plane_fuzz`]); `t_enter`/`t_exit` are where the ray
-    /// enters and leaves it (near side first, by the sign of the direction, `-0.0` counting as
+    /// slab `[split − D, split + D]` (D = [`RayCtx::half_width`]); `t_enter`/`t_exit` are where the
+    /// ray enters and leaves it (near side first, by the sign of the direction, `-0.0` counting as
     /// negative). Near only if it does not reach the slab before `tf`, far only if it left the
     /// slab before `tn` (both with the node margin); otherwise both, with overlapping intervals
     /// that cover the slab. A ray parallel to the plane gets `±inf` crossings, i.e. the side of its
@@ -104,14 +123,13 @@ impl<P> RayCtx<P> {
     #[inline(always)]
     fn step(&self, axis: usize, split: f32, left: u32, right: u32, tn: f32, tf: f32) -> Step {
         let a = axis.min(2);
-        let (o, inv) = (self.org[a], self.inv[a]);
-        let d = plane_fuzz(split) + self.sfat;
-        let t_lo = (split - d - o) * inv;
-        let t_hi = (split + d - o) * inv;
-        let (near, far, t_enter, t_exit) = if self.neg[a] {
-            (right, left, t_hi, t_lo)
+        let inv = self.inv[a];
+        let t_enter = (split + self.enter[a]) * inv;
+        let t_exit = (split + self.exit[a]) * inv;
+        let (near, far) = if self.neg[a] {
+            (right, left)
         } else {
-            (left, right, t_lo, t_hi)
+            (left, right)
         };
         let m = self.node_margin(tn, tf);
         if t_enter > tf + m {
@@ -133,8 +151,19 @@ impl<P> RayCtx<P> {
     /// Slab test of the box `[min, max]` over `[lo, hi]` with the node margin: a box the ray
     /// misses by less than the margin (in t) counts as hit, with the point interval at the entry.
     /// Axes where the origin lies on a slab plane of a ±0 component (`0·inf = NaN`) impose nothing.
+    /// With `exact=false` the plain slab test.
     #[inline(always)]
     fn clip_box(&self, min: &[f32; 3], max: &[f32; 3], lo: f32, hi: f32) -> Option<(f32, f32)> {
+        if self.kappa == 0.0 {
+            let (mut tn, mut tf) = (lo, hi);
+            for a in 0..3 {
+                let t0 = (min[a] - self.org[a]) * self.inv[a];
+                let t1 = (max[a] - self.org[a]) * self.inv[a];
+                tn = max_or(min_or(t0, t1), tn);
+                tf = min_or(max_or(t1, t0), tf);
+            }
+            return (tn <= tf).then_some((tn, tf));
+        }
         crate::conservative::clip_slabs(&self.org, &self.inv, min, max, lo, hi, self.slack)
     }
 }
@@ -201,27 +230,51 @@ fn direction_signs(d: Vec3) -> [bool; 3] {
 impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     #[inline(always)]
     fn ray_ctx(&self, ray: &Ray) -> RayCtx<K::Pre> {
-        let inv = ray.dir.recip();
-        let o = ray.org;
+        let inv = ray.dir.recip().to_array();
+        let o = ray.org.to_array();
+        let neg = direction_signs(ray.dir);
+        let exact = self.params.exact;
         let far = crate::conservative::ray_reach(ray, &self.root);
         let slack = crate::conservative::slack_for_reach(ray, far);
+        let d = if exact {
+            RayCtx::<K::Pre>::half_width(self.coord_max, far)
+        } else {
+            0.0
+        };
+        let (lo, hi) = (o.map(|x| -x - d), o.map(|x| -x + d));
+        let pick = |a: usize, first: &[f32; 3], second: &[f32; 3]| {
+            if neg[a] {
+                second[a]
+            } else {
+                first[a]
+            }
+        };
         RayCtx {
             pre: K::prepare(ray),
-            org: o.to_array(),
-            inv: inv.to_array(),
-            neg: direction_signs(ray.dir),
+            org: o,
+            inv,
+            enter: std::array::from_fn(|a| pick(a, &lo, &hi)),
+            exit: std::array::from_fn(|a| pick(a, &hi, &lo)),
+            neg,
             t_min: ray.t_min,
             t_max: ray.t_max,
-            slack,
-            sfat: KAPPA * far,
+            slack: if exact { slack } else { 0.0 },
+            kappa: if exact { KAPPA } else { 0.0 },
+            sfat: if exact { KAPPA * far } else { 0.0 },
         }
     }
 
     /// The widened, root-clipped traversal interval.
     #[inline(always)]
     fn root_interval(&self, ctx: &RayCtx<K::Pre>) -> Option<(f32, f32)> {
-        let lo = ctx.t_min - ctx.margin(ctx.t_min);
-        let hi = ctx.t_max + ctx.margin(ctx.t_max);
+        let (lo, hi) = if self.params.exact {
+            (
+                ctx.t_min - ctx.margin(ctx.t_min),
+                ctx.t_max + ctx.margin(ctx.t_max),
+            )
+        } else {
+            (ctx.t_min, ctx.t_max)
+        };
         if self.layout.is_empty() || lo.is_nan() || hi.is_nan() || lo > hi {
             return None;
         }
@@ -231,7 +284,11 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         // Also by the kernel's spatial slack κ·L, which grows with the ray's reach: from a far
         // origin a kernel's hit point may lie farther outside its triangle than the scene-based fat
         // width (found by the fuzzer: a ray from 1e6 away hitting a vertex of a one-leaf tree).
-        let fat = Vec3::splat(self.fat.max(ctx.sfat));
+        let fat = if self.params.exact {
+            Vec3::splat(self.fat.max(ctx.sfat))
+        } else {
+            Vec3::ZERO
+        };
         ctx.clip_box(
             &(self.root.min - fat).to_array(),
             &(self.root.max + fat).to_array(),
