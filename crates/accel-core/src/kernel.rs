@@ -343,11 +343,9 @@ impl WtPre {
     #[inline(always)]
     fn shear(&self, v: Vec3) -> (f32, f32) {
         let v = v.to_array();
-        let z = v[self.k[2]] - self.o[2];
-        (
-            (v[self.k[0]] - self.o[0]) - self.sx * z,
-            (v[self.k[1]] - self.o[1]) - self.sy * z,
-        )
+        let [kx, ky, kz] = self.k.map(|k| k.min(2));
+        let z = v[kz] - self.o[2];
+        ((v[kx] - self.o[0]) - self.sx * z, (v[ky] - self.o[1]) - self.sy * z)
     }
 }
 
@@ -455,7 +453,7 @@ impl Kernel for Watertight {
     fn edges4(p: &WtPre, pack: &Tri4, valid: u32) -> (u32, [[f32; 4]; 3]) {
         let (sx, sy) = (Vec4::splat(p.sx), Vec4::splat(p.sy));
         let o = p.o.map(Vec4::splat);
-        let [kx, ky, kz] = p.k;
+        let [kx, ky, kz] = p.k.map(|k| k.min(2));
         // The scalar test's shear, lane by lane: (v[kx] − o[kx]) − sx·(v[kz] − o[kz]).
         let shear = |j: usize| {
             let v = &pack.v[j];

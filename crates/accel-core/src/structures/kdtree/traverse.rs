@@ -203,6 +203,46 @@ enum Step {
 }
 
 use crate::traversal::{Best, Mailbox};
+use std::mem::MaybeUninit;
+
+/// A pending far subtree: node, entry and exit distance.
+type Entry = (u32, f32, f32);
+
+/// The traversal stack: [`MAX_DEPTH`] entries, not initialised as a whole (a per-ray memset of
+/// its 768 bytes showed in the profiles). At most one entry per level of the current path is
+/// pending, and flattening rejects leaves deeper than [`MAX_DEPTH`], so it never overflows (and
+/// the indexing is bounds-checked, so an overflow would panic, not corrupt memory).
+struct Stack {
+    items: [MaybeUninit<Entry>; MAX_DEPTH as usize],
+    len: usize,
+}
+
+impl Stack {
+    #[inline(always)]
+    fn new() -> Self {
+        Stack {
+            items: [const { MaybeUninit::uninit() }; MAX_DEPTH as usize],
+            len: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, e: Entry) {
+        self.items[self.len].write(e);
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: `len` only grows in `push`, right after `items[len]` was written, so every
+        // item below `len` (this one included) is initialised; `Entry` is `Copy`.
+        Some(unsafe { self.items[self.len].assume_init() })
+    }
+}
 
 /// Which direction components count as negative for the near/far order: the sign bit, so `-0.0`
 /// is negative (its reciprocal is `-inf`, so the plane crossings are ordered as for a negative
@@ -330,14 +370,13 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         end: usize,
         mb: &mut Mailbox<MB>,
         c: &mut C,
-    ) -> (u32, [u32; 4]) {
+    ) -> u32 {
         let base = (first + g) * 4;
         let n = (end - base).min(4);
-        let ids: [u32; 4] = std::array::from_fn(|l| self.ref_ids[base + (l & 3).min(n - 1)]);
         let mut valid = (1u32 << n) - 1;
         if MB {
             for l in 0..n {
-                if mb.seen(ids[l]) {
+                if mb.seen(self.ref_ids[base + l]) {
                     valid &= !(1 << l);
                 }
             }
@@ -345,7 +384,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         for _ in 0..valid.count_ones() {
             c.prim();
         }
-        (valid, ids)
+        valid
     }
 
     #[inline(always)]
@@ -368,13 +407,13 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         let first = index as usize / 4;
         let end = index as usize + count as usize;
         for g in 0..(count as usize).div_ceil(4) {
-            let (valid, ids) = self.pack_lanes(first, g, end, mb, c);
+            let valid = self.pack_lanes(first, g, end, mb, c);
             let pack = &self.packs[first + g];
             let (pass, lanes) = K::edges4(&ctx.pre, pack, valid);
             for l in crate::kernel::lanes(pass) {
                 let tri = pack.tri(l);
                 if let Some((t, u, v)) = K::finish(&ctx.pre, &tri, &lanes, l, ctx.t_min, best.t) {
-                    let id = ids[l];
+                    let id = self.ref_ids[(first + g) * 4 + l];
                     if t < best.t || id < best.prim {
                         *best = Best { t, prim: id, u, v };
                     }
@@ -404,7 +443,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         let first = index as usize / 4;
         let end = index as usize + count as usize;
         for g in 0..(count as usize).div_ceil(4) {
-            let (valid, _) = self.pack_lanes(first, g, end, mb, c);
+            let valid = self.pack_lanes(first, g, end, mb, c);
             let pack = &self.packs[first + g];
             let (pass, lanes) = K::edges4(&ctx.pre, pack, valid);
             for l in crate::kernel::lanes(pass) {
@@ -427,22 +466,19 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         let (mut tn, mut tf) = self.root_interval(&ctx)?;
         let mut best = Best::none(ray.t_max);
         let mut mb = Mailbox::<MB>::new();
-        let mut stack = [(0u32, 0f32, 0f32); MAX_DEPTH as usize];
-        let mut sp = 0usize;
+        let mut stack = Stack::new();
         let mut node = 0u32;
         loop {
-            let (count, index) = self.descend(&ctx, node, tn, &mut tf, &mut stack, &mut sp, c);
+            let (count, index) = self.descend(&ctx, node, tn, &mut tf, &mut stack, c);
             self.leaf_closest(&ctx, count, index, &mut best, &mut mb, c);
             // Pop the next subtree that may still hold a closer hit. Entry distances
             // usually grow towards the bottom of the stack, but not after a ray lying in
             // a plane pushed its far child with the full interval, so each entry is tested
             // (at most MAX_DEPTH of them) rather than returning at the first too-far one.
             loop {
-                if sp == 0 {
+                let Some((n, a, b)) = stack.pop() else {
                     return best.hit();
-                }
-                sp -= 1;
-                let (n, a, b) = stack[sp];
+                };
                 if best.t + ctx.margin(best.t) < a {
                     continue;
                 }
@@ -457,7 +493,6 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     /// Walk down from `node` over `[tn, tf]` to a leaf, pushing every far child still to visit
     /// (with its interval) on `stack`; returns the leaf's `(count, index)`, `tf` narrowed to it.
     /// Shared by the iterative closest-hit and any-hit traversals.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn descend<C: Counters>(
         &self,
@@ -465,8 +500,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         mut node: u32,
         tn: f32,
         tf: &mut f32,
-        stack: &mut [(u32, f32, f32); MAX_DEPTH as usize],
-        sp: &mut usize,
+        stack: &mut Stack,
         c: &mut C,
     ) -> (u32, u32) {
         loop {
@@ -487,8 +521,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                             far_tn,
                         } => {
                             self.layout.prefetch(far);
-                            stack[*sp] = (far, far_tn, *tf);
-                            *sp += 1;
+                            stack.push((far, far_tn, *tf));
                             node = near;
                             *tf = near_tf;
                         }
@@ -561,19 +594,17 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             return false;
         };
         let mut mb = Mailbox::<MB>::new();
-        let mut stack = [(0u32, 0f32, 0f32); MAX_DEPTH as usize];
-        let mut sp = 0usize;
+        let mut stack = Stack::new();
         let mut node = 0u32;
         loop {
-            let (count, index) = self.descend(&ctx, node, tn, &mut tf, &mut stack, &mut sp, c);
+            let (count, index) = self.descend(&ctx, node, tn, &mut tf, &mut stack, c);
             if self.leaf_any(&ctx, count, index, &mut mb, c) {
                 return true;
             }
-            if sp == 0 {
+            let Some(e) = stack.pop() else {
                 return false;
-            }
-            sp -= 1;
-            (node, tn, tf) = stack[sp];
+            };
+            (node, tn, tf) = e;
         }
     }
 
