@@ -88,7 +88,16 @@ fn rows(v: &Value) -> Result<Vec<Row>> {
         out.push(Row {
             scene: r["scene"]["name"].as_str().unwrap_or("?").to_string(),
             rays: r["rays"]["kind"].as_str().unwrap_or("?").to_string(),
-            spec: r["accel"]["spec"].as_str().unwrap_or("?").to_string(),
+            // A structure without the exact contract (`kdtree:exact=false`) is marked in every
+            // table and legend, so its errors are read as the measured price of exactness.
+            spec: {
+                let spec = r["accel"]["spec"].as_str().unwrap_or("?");
+                if r["accel"]["exact_contract"].as_bool() == Some(false) {
+                    format!("{spec} (inexact)")
+                } else {
+                    spec.to_string()
+                }
+            },
             time_ratio: r["trace"]["time_ratio_to_embree"]
                 .as_f64()
                 .unwrap_or(f64::NAN),

@@ -168,6 +168,9 @@ pub struct AccelRecord {
     pub spec: String,
     /// Full parameters.
     pub params: serde_json::Value,
+    /// Whether the structure promises brute force's answers bit for bit (`false` for
+    /// `kdtree:exact=false`; `true` when the build was skipped and nothing is known).
+    pub exact_contract: bool,
 }
 
 /// One (scene × ray set × structure) record.
@@ -486,6 +489,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                         name: spec.name.clone(),
                         spec: spec_text,
                         params: serde_json::Value::Null,
+                        exact_contract: true,
                     },
                     skipped,
                     build: None,
@@ -496,6 +500,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                 };
                 if let Some((acc, build)) = acc {
                     rec.accel.params = acc.params();
+                    rec.accel.exact_contract = acc.exact_contract();
                     rec.build = Some(build.clone());
                     let (ours, theirs) = time_pair(a.repeats, acc.as_ref(), &fast, &rays);
                     rec.trace = Some(TraceRecord {

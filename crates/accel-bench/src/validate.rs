@@ -185,6 +185,9 @@ struct ValidateReport {
     accel: String,
     accel_spec: String,
     accel_params: serde_json::Value,
+    /// Whether the structure promises brute force's answers bit for bit (`false` for
+    /// `kdtree:exact=false`, built to measure the price of exactness).
+    exact_contract: bool,
     tolerance: Tolerance,
     embree: results::EmbreeInfo,
     comparisons: Vec<Comparison>,
@@ -286,6 +289,12 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         .collect();
 
     print_table(&a.accel, &scene, &rays, &comparisons);
+    if !accel.exact_contract() {
+        println!(
+            "note: {} does not promise brute force's answers (exact contract off): disagreements are the measured price of dropping the conservative traversal",
+            a.accel
+        );
+    }
     if !errors.is_empty() {
         println!();
         print_errors(&errors);
@@ -305,6 +314,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         accel: spec.name.clone(),
         accel_spec: a.accel.clone(),
         accel_params: accel.params(),
+        exact_contract: accel.exact_contract(),
         tolerance: tol,
         embree: results::EmbreeInfo {
             version: device.version_string(),

@@ -153,6 +153,12 @@ pub trait Accel: Send + Sync {
     fn stats(&self) -> BuildStats;
     /// Check the structural invariants; `Err` names the first violation.
     fn validate(&self) -> Result<(), String>;
+    /// Whether this structure promises brute force's answers bit for bit (same kernel): `true`
+    /// for every structure of the notes, `false` for a variant built to measure the price of
+    /// exactness (`kdtree:exact=false`), whose disagreements are expected and reported as such.
+    fn exact_contract(&self) -> bool {
+        true
+    }
 }
 
 /// A structure that can be built from a scene with a parameter set.
@@ -184,6 +190,8 @@ pub trait DynAccel: Send + Sync {
     fn stats(&self) -> BuildStats;
     /// See [`Accel::validate`].
     fn validate(&self) -> Result<(), String>;
+    /// See [`Accel::exact_contract`].
+    fn exact_contract(&self) -> bool;
 }
 
 /// Whether `T` answers `ray` at all, or the facade's guard answers "no hit" for it.
@@ -246,6 +254,9 @@ impl<T: Accel> DynAccel for T {
     }
     fn validate(&self) -> Result<(), String> {
         Accel::validate(self)
+    }
+    fn exact_contract(&self) -> bool {
+        Accel::exact_contract(self)
     }
 }
 

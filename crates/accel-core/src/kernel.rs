@@ -345,7 +345,10 @@ impl WtPre {
         let v = v.to_array();
         let [kx, ky, kz] = self.k.map(|k| k.min(2));
         let z = v[kz] - self.o[2];
-        ((v[kx] - self.o[0]) - self.sx * z, (v[ky] - self.o[1]) - self.sy * z)
+        (
+            (v[kx] - self.o[0]) - self.sx * z,
+            (v[ky] - self.o[1]) - self.sy * z,
+        )
     }
 }
 

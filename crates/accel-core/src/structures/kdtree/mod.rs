@@ -298,4 +298,8 @@ impl<K: Kernel, L: KdLayout> Accel for KdTree<K, L> {
     fn validate(&self) -> Result<(), String> {
         self.validate_tree()
     }
+
+    fn exact_contract(&self) -> bool {
+        self.params.exact
+    }
 }

@@ -119,8 +119,12 @@ pub struct KdParams {
     pub empty_cutoff: bool,
     /// Clip straddling triangles to the child cell for exact bounds ("perfect splits").
     pub perfect_splits: bool,
-    /// Maximum depth; `None` means 8 + 1.3·log2 N.
+    /// Maximum depth; `None` means `depth_base` + 1.3·log2 N.
     pub max_depth: Option<u32>,
+    /// The constant of the automatic maximum depth `depth_base + 1.3·log2 N` (Havran's 8 in the
+    /// Wald & Havran preset, 0 in the measured `fast` preset).
+    #[serde(default = "havran_depth_base")]
+    pub depth_base: f32,
     /// Make a leaf at or below this many primitives.
     pub min_prims: u32,
     /// Make a leaf when the cell volume is below this fraction of the root volume.
@@ -149,9 +153,13 @@ fn yes() -> bool {
     true
 }
 
+fn havran_depth_base() -> f32 {
+    8.0
+}
+
 impl Default for KdParams {
     fn default() -> Self {
-        Self::WALD_HAVRAN
+        Self::FAST
     }
 }
 
@@ -170,6 +178,7 @@ impl KdParams {
         empty_cutoff: false,
         perfect_splits: true,
         max_depth: None,
+        depth_base: 8.0,
         min_prims: 1,
         min_volume: 0.0,
         arch_rule: false,
@@ -191,6 +200,18 @@ impl KdParams {
         ..Self::WALD_HAVRAN
     };
 
+    /// Costs and depth chosen by measured ray time on this project's machine (issue #8; the README
+    /// gives the measurements): t_t : t_i = 3 : 1, the ratio of the instructions of a node visit to
+    /// those of a triangle test in the 4-wide leaves, and a maximum depth of 1.3·log2 N (about 8
+    /// less than Havran's): the same ray time as Wald & Havran's preset with 3–10× fewer nodes,
+    /// 1.5–3× fewer references and a 3–4× faster build. The default.
+    pub const FAST: KdParams = KdParams {
+        cost_traverse: 60.0,
+        cost_intersect: 20.0,
+        depth_base: 0.0,
+        ..Self::WALD_HAVRAN
+    };
+
     /// Naive build: longest axis, cell middle.
     pub const NAIVE_MIDDLE: KdParams = KdParams {
         build: BuildAlgo::Naive,
@@ -199,15 +220,20 @@ impl KdParams {
 
     /// Named presets, selectable as `preset=NAME` (applied before the other keys).
     pub const PRESETS: &'static [(&'static str, KdParams)] = &[
+        ("fast", Self::FAST),
         ("wald_havran", Self::WALD_HAVRAN),
         ("notes", Self::NOTES),
         ("naive", Self::NAIVE_MIDDLE),
     ];
 
-    /// The maximum depth for `n` primitives: the explicit one, or 8 + 1.3·log2 N.
+    /// The maximum depth for `n` primitives: the explicit one, or `depth_base` + 1.3·log2 N.
     pub fn max_depth_for(&self, n: usize) -> u32 {
         self.max_depth
-            .unwrap_or_else(|| (8.0 + 1.3 * (n.max(1) as f64).log2()).round() as u32)
+            .unwrap_or_else(|| {
+                (self.depth_base as f64 + 1.3 * (n.max(1) as f64).log2())
+                    .round()
+                    .max(0.0) as u32
+            })
             .min(64)
     }
 
@@ -252,7 +278,7 @@ fn parse_pos_f32(v: &str, what: &str) -> Result<f32, String> {
 
 impl ParamSet for KdParams {
     const KEYS: &'static [(&'static str, &'static str)] = &[
-        ("preset", "wald_havran|notes|naive"),
+        ("preset", "fast|wald_havran|notes|naive"),
         ("build", "naive|sah_n2|sah_nlog2n|sah_nlogn|binned|auto"),
         (
             "axis",
@@ -270,6 +296,10 @@ impl ParamSet for KdParams {
         ("empty_cutoff", "true|false"),
         ("perfect", "true|false (perfect splits)"),
         ("max_depth", "integer 0..=64 or auto"),
+        (
+            "depth_base",
+            "number in [-64, 64]: auto max depth = depth_base + 1.3 log2 N",
+        ),
         ("min_prims", "integer >= 1"),
         ("min_volume", "fraction of root volume in [0,1]"),
         ("arch", "true|false (architecture rule)"),
@@ -350,6 +380,13 @@ impl ParamSet for KdParams {
                     }
                     Some(d)
                 }
+            }
+            "depth_base" => {
+                let x: f32 = parse_value(v, "number in [-64, 64]")?;
+                if !(-64.0..=64.0).contains(&x) {
+                    return Err("expected number in [-64, 64]".into());
+                }
+                self.depth_base = x;
             }
             "min_prims" => {
                 let m: u32 = parse_value(v, "integer >= 1")?;
