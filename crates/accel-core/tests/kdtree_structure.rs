@@ -141,10 +141,7 @@ fn statistics_and_sah_cost_recomputed_from_the_build_tree() {
                 );
                 assert_eq!(s.node_bytes, s.nodes * nb, "{label}");
                 let b = s.build_stats();
-                assert_eq!(
-                    b.bytes,
-                    s.node_bytes + s.reference_bytes + s.triangle_bytes + s.dfs_bytes
-                );
+                assert_eq!(b.bytes, s.node_bytes + s.reference_bytes + s.dfs_bytes);
                 assert!(acc.0 > 0, "{label}: no split at all");
             }
         }
@@ -539,8 +536,19 @@ fn parameter_parsing_errors_and_rules() {
     assert!(e.contains("bins") && e.contains("2..=1024"), "{e}");
     let e = spec_err("kdtree:axis=diagonal");
     assert!(e.contains("round_robin|longest"), "{e}");
-    let e = spec_err("kdtree:preset=fast");
-    assert!(e.contains("wald_havran|notes|naive"), "{e}");
+    let e = spec_err("kdtree:preset=fastest");
+    assert!(e.contains("fast|wald_havran|notes|naive"), "{e}");
+    // The new presets round-trip: `preset=fast` is the default, `depth_base` sets the auto depth.
+    assert_eq!(
+        KdParams::from_spec(&[("preset".into(), "fast".into())]).unwrap(),
+        KdParams::FAST
+    );
+    assert_eq!(KdParams::default(), KdParams::FAST);
+    let e = spec_err("kdtree:depth_base=100");
+    assert!(e.contains("[-64, 64]"), "{e}");
+    let p = KdParams::from_spec(&[("depth_base".into(), "8".into())]).unwrap();
+    assert_eq!(p.max_depth_for(1 << 16), 29);
+    assert_eq!(KdParams::FAST.max_depth_for(1 << 16), 21);
     let e = spec_err("kdtree:max_depth=65");
     assert!(e.contains("0..=64"), "{e}");
     let e = spec_err("kdtree:empty_bonus=1");

@@ -7,7 +7,8 @@
 //! groups of four (padding lanes repeat the leaf's last id and triangle and are never tested). The
 //! packs are copies of the scene's triangles in leaf order, tested four at a time by the kernel's
 //! 4-wide first stage ([`crate::kernel::Kernel::edges4`]); with the 8-byte node a leaf of one
-//! primitive stores its id in the node and is tested from the scene's triangle array instead.
+//! primitive stores its id in the node and is tested from the scene's own mesh instead (no
+//! triangle copy indexed by id is kept).
 
 use super::node::{
     check_leaf_count, is_representable, nearest_representable, plane_fuzz, KdLayout,

@@ -67,7 +67,6 @@ pub struct KdTree<K: Kernel, L: KdLayout> {
     pub(crate) ref_ids: Vec<u32>,
     /// The references' triangles, four to a pack (see [`flatten`]).
     pub(crate) packs: Vec<crate::kernel::Tri4>,
-    pub(crate) soup: Vec<[Vec3; 3]>,
     pub(crate) dfs: Vec<DfsNode>,
     pub(crate) root: Aabb,
     /// Fat width of the root box ([`crate::conservative::fat_width`]): the root clip and the
@@ -158,7 +157,6 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             layout: f.layout,
             ref_ids: f.ref_ids,
             packs: f.packs,
-            soup,
             dfs: Vec::new(),
             root,
             fat: crate::conservative::fat_width(&root),
@@ -195,7 +193,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             self.root,
             self.fat,
             |c, i| self.leaf_prims(c, i).as_slice().to_vec(),
-            &self.soup,
+            &self.scene.triangle_soup(),
         )
     }
 

@@ -317,6 +317,9 @@ impl ParamSet for KdParams {
 
     fn set(&mut self, key: &str, v: &str) -> Result<(), String> {
         match key {
+            // Through `from_spec` the preset is applied before every other key; set directly, it
+            // replaces everything set so far.
+            "preset" => *self = parse_choice(v, Self::PRESETS)?,
             "build" => {
                 self.build = parse_choice(
                     v,

@@ -32,10 +32,9 @@ pub struct KdStats {
     pub sah_cost: Option<f64>,
     /// Bytes of the node array.
     pub node_bytes: u64,
-    /// Bytes of the reference arrays (ids and the leaf-order triangle copies).
+    /// Bytes of the reference arrays (ids and the leaf-order triangle packs). Leaves of one
+    /// primitive (8-byte node) read the scene's own mesh, so there is no further triangle copy.
     pub reference_bytes: u64,
-    /// Bytes of the triangle copy indexed by primitive id.
-    pub triangle_bytes: u64,
     /// Bytes of the stackless DFS array (0 unless built).
     pub dfs_bytes: u64,
     /// Inner nodes whose split is stored as the nearest representable value (0 for the naive build).
@@ -50,7 +49,7 @@ impl KdStats {
             leaves: self.leaves,
             empty_leaves: self.empty_leaves,
             references: self.references,
-            bytes: self.node_bytes + self.reference_bytes + self.triangle_bytes + self.dfs_bytes,
+            bytes: self.node_bytes + self.reference_bytes + self.dfs_bytes,
             max_depth: self.max_depth,
             mean_leaf_depth: self.mean_leaf_depth,
             sah_cost: self.sah_cost,
@@ -92,7 +91,6 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             reference_bytes: (self.ref_ids.len() * 4
                 + self.packs.len() * std::mem::size_of::<crate::kernel::Tri4>())
                 as u64,
-            triangle_bytes: (self.soup.len() * std::mem::size_of::<[Vec3; 3]>()) as u64,
             dfs_bytes: (self.dfs.len() * std::mem::size_of::<super::DfsNode>()) as u64,
             inexact_splits: self.inexact_splits as u64,
             ..KdStats::default()
@@ -152,7 +150,8 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     /// clipped triangle overlaps with non-zero measure (reaches into the cell's interior).
     pub fn validate_tree(&self) -> Result<(), String> {
         let n = self.layout.len();
-        let ntris = self.soup.len();
+        let soup = self.scene.triangle_soup();
+        let ntris = soup.len();
         if n == 0 {
             return Err("empty node array".into());
         }
@@ -268,7 +267,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         }
         for (k, &id) in self.ref_ids.iter().enumerate() {
             let tri = self.packs[k / 4].tri(k % 4);
-            let s = &self.soup[id as usize];
+            let s = &soup[id as usize];
             if tri
                 .iter()
                 .zip(s)
@@ -285,7 +284,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             );
         }
         // Coverage: descend with every triangle through the cells it touches.
-        for (id, tri) in self.soup.iter().enumerate() {
+        for (id, tri) in soup.iter().enumerate() {
             self.check_coverage(id as u32, tri)?;
         }
         Ok(())

@@ -399,7 +399,8 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     ) {
         c.leaf();
         if L::INLINE_SINGLE && count == 1 {
-            self.test_closest(ctx, index, &self.soup[index as usize], best, mb, c);
+            let tri = self.scene.triangle(index as usize);
+            self.test_closest(ctx, index, &tri, best, mb, c);
             return;
         }
         // Packs of four in reference order; within a pack the lanes that pass the 4-wide first
@@ -437,8 +438,8 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                 return false;
             }
             c.prim();
-            let tri = &self.soup[index as usize];
-            return K::intersect(&ctx.pre, tri, ctx.t_min, ctx.t_max).is_some();
+            let tri = self.scene.triangle(index as usize);
+            return K::intersect(&ctx.pre, &tri, ctx.t_min, ctx.t_max).is_some();
         }
         let first = index as usize / 4;
         let end = index as usize + count as usize;
