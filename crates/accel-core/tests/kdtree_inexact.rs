@@ -64,18 +64,19 @@ fn exact_false_parses_and_round_trips() {
     );
 }
 
-/// `ParamSet::from_pairs` on `KdParams` with `preset=` (a key listed in `KEYS`) reaches
-/// `unreachable!` in `KdParams::set` instead of returning an error. Specs never get there (the
-/// registry goes through `KdParams::from_spec`, which takes `preset=` out first), so this is a
-/// latent panic of the public trait method only; kept, ignored, as a record.
+/// `ParamSet::from_pairs` on `KdParams` with `preset=` (a key listed in `KEYS`) once reached
+/// `unreachable!` in `KdParams::set`; it now applies the preset (specs go through
+/// `KdParams::from_spec`, which applies it first).
 #[test]
-#[ignore = "latent: KdParams::from_pairs panics on preset= (from_spec handles it)"]
 fn from_pairs_with_preset_does_not_panic() {
     let pairs = vec![("preset".to_string(), "notes".to_string())];
     let r = std::panic::catch_unwind(|| {
         <KdParams as accel_core::ParamSet>::from_pairs("kdtree", KdParams::default(), &pairs)
     });
-    assert!(r.is_ok(), "from_pairs panicked on preset=");
+    assert_eq!(
+        r.expect("from_pairs panicked on preset=").unwrap(),
+        KdParams::NOTES
+    );
 }
 
 /// Agreement (closest bit for bit, any-hit by value) of `a` with brute force `truth`.
