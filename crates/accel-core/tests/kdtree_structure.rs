@@ -596,8 +596,9 @@ fn parameter_parsing_errors_and_rules() {
             ..p
         }
         .max_depth_for(1024),
-        21
-    ); // 8 + 1.3 · 10
+        13
+    ); // the fast preset: 0 + 1.3 · 10
+    assert_eq!(KdParams::WALD_HAVRAN.max_depth_for(1024), 21); // 8 + 1.3 · 10
 }
 
 #[test]
