@@ -31,7 +31,6 @@ use crate::accel::{Accel, Build, BuildError, BuildStats, Counters};
 use crate::geom::{Aabb, Hit, Ray};
 use crate::kernel::Kernel;
 use crate::scene::Scene;
-use glam::Vec3;
 use params::{BuildAlgo, ShadowTraversal, Traversal};
 use std::marker::PhantomData;
 use std::sync::Arc;

@@ -11,13 +11,27 @@
 //! conservative wherever floating point could make it skip a cell the ray touches:
 //!
 //! - **Near/far** is chosen by the sign of the direction component (`-0.0` counts as negative).
-//!   Each plane stands for a thin slab (the stored split ± [`plane_fuzz`](super::node::plane_fuzz), which also covers a
-//!   builder's plane that the 8-byte node could not store exactly, see [`super::node`]); a child
-//!   is skipped only when the ray's interval ends before the slab (near only) or starts after it
-//!   (far only), with a margin. A ray parallel to a plane (`1/d = ±inf`) stays on the side of
-//!   its origin; one whose origin lies in the slab, i.e. a ray lying in the split plane, visits
-//!   both children with the full interval (`0·inf = NaN` falls into that case too), which is
-//!   correct whichever side a builder gave primitives lying in or touching the plane.
+//!   Each plane stands for a thin slab `[split − D, split + D]` of one half-width `D` per ray
+//!   (below); a child is skipped only when the ray's interval ends before the slab (near only) or
+//!   starts after it (far only), with a margin. A ray parallel to a plane (`1/d = ±inf`) stays on
+//!   the side of its origin; one whose origin lies in the slab, i.e. a ray lying in the split
+//!   plane, visits both children with the full interval (`0·inf = NaN` falls into that case too),
+//!   which is correct whichever side a builder gave primitives lying in or touching the plane.
+//! - **The slab width** `D = 2⁻¹⁹·(M + L)` (M the largest coordinate magnitude of the root box, L
+//!   the ray's reach as in the margin below) is the same for every plane of a ray, so a step is
+//!   `t = (split + c)·(1/d)` with the offsets `c = −o ∓ D` precomputed per axis. It covers three
+//!   things at once, each with room to spare: (1) the builder's plane may lie up to half of
+//!   [`plane_fuzz`](super::node::plane_fuzz)`(split)` ≤ 2⁻²¹·M from the stored one (the 8-byte
+//!   node's quantisation, see [`super::node`]); (2) the kernels' spatial slack κ·L = 2⁻²⁰·L (next
+//!   point but one); (3) the rounding of `c` and of `split + c`, at most
+//!   `u·(|o| + D) + u·(|split| + |o| + D)` with u = 2⁻²⁴, where |split| ≤ M (splits lie in the root
+//!   box) and |o| ≤ M + L (every origin coordinate lies within L of the box): at most
+//!   2⁻²³·(3M + 2L) for D ≪ M + L. The sum of the three, 2⁻²¹·M + 2⁻²⁰·L + 2⁻²³·(3M + 2L) <
+//!   2⁻²⁰·(M + L), is half of D. The sign of a rounded sum is that of the exact one, so a parallel
+//!   ray's `±inf` crossings tell its side of this widened slab correctly. The remaining relative
+//!   error of the product with the rounded `1/d` (two roundings) is what the margin's κ·|t|
+//!   covers. A wider slab than needed only makes the traversal visit both children a little more
+//!   often, never skip one.
 //! - **Margins.** `margin(t) = κ·|t| + κ_abs·L/|d|∞` (κ = 2⁻²⁰, κ_abs = 2⁻²¹, L the largest
 //!   distance from the origin to the root box along an axis). The relative part covers the error
 //!   of the computed plane crossings (γ(3)·|t|); the absolute part covers the kernel's error in
@@ -33,12 +47,13 @@
 //!   `HIT_SLACK·max|vertex − origin|∞` = 2⁻²²·that, which the kernels enforce with an f64 proximity
 //!   test ([`crate::kernel::plane_hit`]; without it a grazing ray's f32 edge tests and f64 `t`
 //!   could name a point far from the triangle) — and its plane-equation `t` then lies on the far
-//!   side of a plane the triangle only touches. For a ray nearly parallel to that plane this is a large error in `t`
-//!   (δ/|d_a|), which no margin relative to |d|∞ covers. Every plane's slab is therefore widened by
-//!   `κ·L` in space (L as in the margin, κ = 2⁻²⁰ ≥ √3·2⁻²², and every vertex lies within L
-//!   of the origin along each axis): the traversal visits both children
-//!   whenever the ray passes within that distance of the plane, before the near/far decision
-//!   (found when the f64 plane-equation `t` made two triangles sharing a vertex tie exactly).
+//!   side of a plane the triangle only touches. For a ray nearly parallel to that plane this is a
+//!   large error in `t` (δ/|d_a|), which no margin relative to |d|∞ covers. Every plane's slab
+//!   therefore includes `κ·L` in space (part (2) of the slab width; L as in the margin,
+//!   κ = 2⁻²⁰ ≥ √3·2⁻²², and every vertex lies within L of the origin along each axis): the
+//!   traversal visits both children whenever the ray passes within that distance of the plane,
+//!   before the near/far decision (found when the f64 plane-equation `t` made two triangles
+//!   sharing a vertex tie exactly).
 //! - **Fat root.** Kernels accept hit points a few ulps outside a triangle (Möller–Trumbore's
 //!   edge tests), so a ray parallel to a face of the root box and an ulp outside it can hit a
 //!   wall lying in that face; no margin in `t` covers an error in space for a parallel ray. The
@@ -52,8 +67,13 @@
 //!   an equal-`t` hit with a lower id may be. The iterative version checks every popped entry
 //!   (entries are not sorted after a ray lying in a plane pushed a full-interval far child).
 //!
-//! No allocation per ray: a fixed stack of [`MAX_DEPTH`] entries and, with mailboxing, a 32-entry
-//! direct-mapped table of recently tested primitive ids.
+//! Leaves are tested four triangles at a time ([`crate::kernel::Kernel::edges4`]); the lanes that
+//! pass finish in reference order with the shrinking best distance, exactly as the scalar loop
+//! would, so packing changes no answer. `exact=false` drops the slabs (D = 0), the margins and
+//! the fat root: the notes' plain float pseudocode, kept to measure what the above costs.
+//!
+//! No allocation per ray: a fixed stack of [`MAX_DEPTH`] entries (not initialised as a whole) and,
+//! with mailboxing, a 32-entry direct-mapped table of recently tested primitive ids.
 
 use super::flatten::MAX_DEPTH;
 use super::node::{KdLayout, NodeView};
