@@ -27,7 +27,8 @@
 //!   `u·(|o| + D) + u·(|split| + |o| + D)` with u = 2⁻²⁴, where |split| ≤ M (splits lie in the root
 //!   box) and |o| ≤ M + L (every origin coordinate lies within L of the box): at most
 //!   2⁻²³·(3M + 2L) for D ≪ M + L. The sum of the three, 2⁻²¹·M + 2⁻²⁰·L + 2⁻²³·(3M + 2L) <
-//!   2⁻²⁰·(M + L), is half of D. The sign of a rounded sum is that of the exact one, so a parallel
+//!   1.25·2⁻²⁰·(M + L), is below D = 2·2⁻²⁰·(M + L) with 0.75·2⁻²⁰·(M + L) to spare (which also
+//!   absorbs the rounding of D itself and a split quantised two ulps beyond M). The sign of a rounded sum is that of the exact one, so a parallel
 //!   ray's `±inf` crossings tell its side of this widened slab correctly. The remaining relative
 //!   error of the product with the rounded `1/d` (two roundings) is what the margin's κ·|t|
 //!   covers. A wider slab than needed only makes the traversal visit both children a little more
