@@ -61,7 +61,9 @@ pub struct RunArgs {
 }
 
 /// Every registered structure with its defaults, plus brute force and the kd-tree with the
-/// Möller–Trumbore kernel, so the error figures against exact compare the two kernels.
+/// Möller–Trumbore kernel, so the error figures against exact compare the two kernels, and the
+/// kd-tree's plain float traversal (`exact=false`), so the run-time-against-error plot shows the
+/// price of exactness.
 fn default_accels() -> Vec<String> {
     let mut v: Vec<String> = accel_core::spec::structures()
         .iter()
@@ -70,6 +72,7 @@ fn default_accels() -> Vec<String> {
     v.extend([
         "bruteforce:kernel=mt".to_string(),
         "kdtree:kernel=mt".into(),
+        "kdtree:exact=false".into(),
     ]);
     v
 }

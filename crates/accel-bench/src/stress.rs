@@ -59,7 +59,13 @@ pub fn default_accels() -> Vec<String> {
             out.push(s.name.to_string());
         }
     }
+    // The plain float kd-tree traversal, whose mismatches are the price of exactness.
+    out.push("kdtree:exact=false".to_string());
     out
+}
+
+fn promised() -> bool {
+    true
 }
 
 /// One stress case as described in the results file.
@@ -105,6 +111,10 @@ pub struct StressRecord {
     pub bruteforce_mismatches: Option<u64>,
     /// The first such ray, as hex floats.
     pub first_mismatch: Option<String>,
+    /// Whether the tracer promises brute force's answers bit for bit; mismatches of one that does
+    /// not (`kdtree:exact=false`) are measured, not failures.
+    #[serde(default = "promised")]
+    pub exact_contract: bool,
     /// Build seconds.
     pub build_seconds: f64,
     /// Trace seconds (all threads).
@@ -332,6 +342,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                 figures: None,
                 bruteforce_mismatches: None,
                 first_mismatch: None,
+                exact_contract: true,
                 build_seconds: 0.0,
                 trace_seconds: 0.0,
             };
@@ -346,6 +357,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                 }
                 Ok(acc) => {
                     rec.build_seconds = t.elapsed().as_secs_f64();
+                    rec.exact_contract = acc.exact_contract();
                     let t = Instant::now();
                     let ours = match trace_caught(acc.as_ref(), case) {
                         Ok(o) => o,
@@ -396,6 +408,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                     figures: Some(figures(case, &theirs, &exact)),
                     bruteforce_mismatches: None,
                     first_mismatch: None,
+                    exact_contract: false,
                     build_seconds,
                     trace_seconds: t.elapsed().as_secs_f64(),
                 });
@@ -411,6 +424,13 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
     let bad: u64 = report
         .records
         .iter()
+        .filter(|r| r.exact_contract)
+        .filter_map(|r| r.bruteforce_mismatches)
+        .sum();
+    let measured: u64 = report
+        .records
+        .iter()
+        .filter(|r| !r.exact_contract)
         .filter_map(|r| r.bruteforce_mismatches)
         .sum();
     let panics = report
@@ -427,6 +447,11 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
     );
     if panics > 0 {
         eprintln!("error: {panics} traces panicked (see the table)");
+    }
+    if measured > 0 {
+        eprintln!(
+            "note: {measured} rays of tracers without the exact contract (exact=false) differ from brute force: the measured price of dropping the conservative traversal, not a failure"
+        );
     }
     if bad > 0 {
         eprintln!("error: {bad} rays differ bit for bit from brute force with the same kernel");
@@ -747,6 +772,7 @@ mod tests {
             figures,
             bruteforce_mismatches: bf,
             first_mismatch: None,
+            exact_contract: true,
             build_seconds: 0.0,
             trace_seconds: 0.0,
         };
