@@ -426,6 +426,30 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         }
         // Packs of four in reference order; within a pack the lanes that pass the 4-wide first
         // stage finish in lane order with the shrinking best distance: the scalar loop's answers.
+        self.pack_candidates(ctx, count, index, mb, c, |tri, lanes, l, slot| {
+            if let Some((t, u, v)) = K::finish(&ctx.pre, tri, lanes, l, ctx.t_min, best.t) {
+                let id = self.ref_ids[slot];
+                if t < best.t || id < best.prim {
+                    *best = Best { t, prim: id, u, v };
+                }
+            }
+            false
+        });
+    }
+
+    /// Run the 4-wide first stage over the packs of a leaf with `count` references at reference
+    /// offset `index`, and call `f(triangle, lanes, lane, reference slot)` for every lane that
+    /// passes, in reference order; stops (and returns `true`) as soon as `f` does.
+    #[inline(always)]
+    fn pack_candidates<const MB: bool, C: Counters>(
+        &self,
+        ctx: &RayCtx<K::Pre>,
+        count: u32,
+        index: u32,
+        mb: &mut Mailbox<MB>,
+        c: &mut C,
+        mut f: impl FnMut(&[Vec3; 3], &K::Lanes, usize, usize) -> bool,
+    ) -> bool {
         let first = index as usize / 4;
         let end = index as usize + count as usize;
         for g in 0..(count as usize).div_ceil(4) {
@@ -433,15 +457,12 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             let pack = &self.packs[first + g];
             let (pass, lanes) = K::edges4(&ctx.pre, pack, valid);
             for l in crate::kernel::lanes(pass) {
-                let tri = pack.tri(l);
-                if let Some((t, u, v)) = K::finish(&ctx.pre, &tri, &lanes, l, ctx.t_min, best.t) {
-                    let id = self.ref_ids[(first + g) * 4 + l];
-                    if t < best.t || id < best.prim {
-                        *best = Best { t, prim: id, u, v };
-                    }
+                if f(&pack.tri(l), &lanes, l, (first + g) * 4 + l) {
+                    return true;
                 }
             }
         }
+        false
     }
 
     #[inline(always)]
@@ -462,20 +483,9 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             let tri = self.scene.triangle(index as usize);
             return K::intersect(&ctx.pre, &tri, ctx.t_min, ctx.t_max).is_some();
         }
-        let first = index as usize / 4;
-        let end = index as usize + count as usize;
-        for g in 0..(count as usize).div_ceil(4) {
-            let valid = self.pack_lanes(first, g, end, mb, c);
-            let pack = &self.packs[first + g];
-            let (pass, lanes) = K::edges4(&ctx.pre, pack, valid);
-            for l in crate::kernel::lanes(pass) {
-                let tri = pack.tri(l);
-                if K::finish(&ctx.pre, &tri, &lanes, l, ctx.t_min, ctx.t_max).is_some() {
-                    return true;
-                }
-            }
-        }
-        false
+        self.pack_candidates(ctx, count, index, mb, c, |tri, lanes, l, _| {
+            K::finish(&ctx.pre, tri, lanes, l, ctx.t_min, ctx.t_max).is_some()
+        })
     }
 
     /// Closest hit, iterative near/far traversal with an explicit stack.
