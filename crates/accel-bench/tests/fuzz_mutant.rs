@@ -1,6 +1,9 @@
 //! Mutation test of `accel-bench fuzz` (feature `mutants`): accel-core's kd-tree then decides
 //! near/far by `d < 0.0`, counting `-0.0` as positive. The fuzzer must catch it within 200 cases
 //! of a fixed seed, shrink it to a repro of at most 4 triangles, and `replay` must reproduce it.
+//! The kd-tree runs with Wald & Havran's preset: its deep trees split even a scene of two to four
+//! triangles, where the default `fast` preset makes one leaf (no plane, so nothing for the mutant
+//! to get wrong) and the shrinker could not go below about six triangles.
 
 use std::path::Path;
 use std::process::Command;
@@ -23,7 +26,7 @@ fn fuzz_catches_and_shrinks_the_kdtree_mutant() {
         "--seed",
         "1",
         "--accel",
-        "kdtree",
+        "kdtree:preset=wald_havran",
         "--no-embree",
         "--out",
         out,
