@@ -80,4 +80,78 @@ if nodes + leaves > 0:
     print(f"  per node visit (inner or leaf): {t / (nodes + leaves):.1f} instructions")
 if prims > 0:
     print(f"  per triangle test: {k / prims:.1f} instructions")
+
+# Finer: each line of the project's own sources is given to the function it lies in (the nearest
+# `fn` line above it), and the functions to phases. Lines of library code inlined into the trace
+# (glam, core) cannot be placed this way and are shown as such.
+import collections
+PHASES = {
+    "setup": {"ray_ctx", "root_interval", "clip_box", "direction_signs", "half_width", "prepare",
+              "ray_reach", "slack_for_reach", "clip_slabs", "is_well_formed", "traced", "none",
+              "intersect", "occluded", "intersect_batch", "occluded_batch", "new"},
+    "node steps": {"step", "margin", "node_margin", "min_or", "max_or", "descend", "view",
+                   "prefetch", "prefetch_index", "is_leaf", "axis", "split", "right", "count",
+                   "index", "push"},
+    "leaf fetch, stack": {"pack_lanes", "leaf_closest", "leaf_any", "pack_candidates",
+                          "test_closest", "pop", "closest_iterative", "any_stack", "tri", "lanes",
+                          "triangle", "hit", "seen"},
+}
+def fn_of_lines(path):
+    out, cur = [], None
+    try:
+        for line in open(path):
+            m = re.match(r"\s*(?:pub(?:\([a-z]+\))?\s+)?(?:const\s+)?fn\s+([a-z_0-9]+)", line)
+            if m:
+                cur = m.group(1)
+            out.append(cur)
+    except OSError:
+        pass
+    return out
+def lines(path):
+    evs, fl, acc = None, None, collections.Counter()
+    fn = None
+    for line in open(path):
+        if line.startswith("events:"):
+            evs = line.split()[1:]
+        elif line.startswith("fl="):
+            fl = line[3:].strip()
+        elif line.startswith("fn="):
+            fn = line[3:].strip()
+        elif line[:1].isdigit() and fn and ("_batch" in fn or "Kernel>::" in fn or "plane_hit" in fn or "wt_" in fn):
+            p = line.split()
+            acc[(fl, fn, int(p[0]))] += int(p[1])
+    return acc
+l1, l2 = lines(f"{out}/cg.1"), lines(f"{out}/cg.2")
+fns, phase = {}, collections.Counter()
+for key in set(l1) | set(l2):
+    fl, sym, ln = key
+    d = l2.get(key, 0) - l1.get(key, 0)
+    if "Kernel>::" in sym or "plane_hit" in sym or "wt_" in sym:
+        phase["triangle tests"] += d
+        continue
+    if fl.endswith("/vec4.rs") or fl.endswith("/bvec4a.rs"):
+        phase["triangle tests"] += d
+        continue
+    if ln == 0:
+        phase["unattributed (no line)"] += d
+        continue
+    if "/crates/accel-core/" not in fl:
+        phase["inlined library code (glam, core)"] += d
+        continue
+    if fl not in fns:
+        fns[fl] = fn_of_lines(fl)
+    f = fns[fl][ln - 1] if 0 < ln <= len(fns[fl]) else None
+    if fl.endswith("/kernel.rs") and f != "prepare":
+        phase["triangle tests"] += d
+        continue
+    for name, members in PHASES.items():
+        if f in members:
+            phase[name] += d
+            break
+    else:
+        phase[f"other ({f})"] += d
+print("  by phase (instructions per ray):")
+for name, v in sorted(phase.items(), key=lambda x: -x[1]):
+    if v / count >= 1:
+        print(f"    {name:36} {v / count:8.0f}")
 EOF
