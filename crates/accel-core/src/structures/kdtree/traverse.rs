@@ -143,6 +143,26 @@ impl<P> RayCtx<P> {
     /// slab face) falls through to both, and `min`/`max` drop the NaN, giving full intervals.
     #[inline(always)]
     fn step(&self, axis: usize, split: f32, left: u32, right: u32, tn: f32, tf: f32) -> Step {
+        let m = self.node_margin(tn, tf);
+        self.step_within(axis, split, left, right, tn, tf, tn - m, tf + m)
+    }
+
+    /// [`RayCtx::step`] with the widened ends `lo = tn − m`, `hi = tf + m` (m the node margin)
+    /// given: the iterative descent keeps them while the interval does not change (every step
+    /// that goes to one child only), instead of recomputing the margin at every node.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn step_within(
+        &self,
+        axis: usize,
+        split: f32,
+        left: u32,
+        right: u32,
+        tn: f32,
+        tf: f32,
+        lo: f32,
+        hi: f32,
+    ) -> Step {
         let a = axis.min(2);
         let inv = self.inv[a];
         let t_enter = (split + self.enter[a]) * inv;
@@ -152,10 +172,9 @@ impl<P> RayCtx<P> {
         } else {
             (left, right)
         };
-        let m = self.node_margin(tn, tf);
-        if t_enter > tf + m {
+        if t_enter > hi {
             Step::One(near)
-        } else if t_exit < tn - m {
+        } else if t_exit < lo {
             Step::One(far)
         } else {
             Step::Both {
@@ -535,6 +554,11 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         stack: &mut Stack,
         c: &mut C,
     ) -> (u32, u32) {
+        let widen = |tf: f32| {
+            let m = ctx.node_margin(tn, tf);
+            (tn - m, tf + m)
+        };
+        let (mut lo, mut hi) = widen(*tf);
         loop {
             match self.layout.view(node) {
                 NodeView::Inner {
@@ -544,7 +568,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                     right,
                 } => {
                     c.node();
-                    match ctx.step(axis, split, left, right, tn, *tf) {
+                    match ctx.step_within(axis, split, left, right, tn, *tf, lo, hi) {
                         Step::One(n) => node = n,
                         Step::Both {
                             near,
@@ -556,6 +580,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                             stack.push((far, far_tn, *tf));
                             node = near;
                             *tf = near_tf;
+                            (lo, hi) = widen(near_tf);
                         }
                     }
                 }
