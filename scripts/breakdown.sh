@@ -26,10 +26,11 @@ for r in 1 2; do
         ./target/release/examples/trace_profile "$1" "$2" "$3" "$4" "$r" > "$out/stdout.$r" 2> "$out/log.$r"
 done
 python3 - "$out" "$4" << 'EOF'
-import re, sys
+import collections, re, sys
 out, count = sys.argv[1], int(sys.argv[2])
 
 def load(path):
+    """Events per (file, function symbol, line) of a cachegrind output file."""
     events, fl, fn, acc = None, None, None, {}
     for line in open(path):
         if line.startswith("events:"):
@@ -39,28 +40,34 @@ def load(path):
         elif line.startswith("fn="):
             fn = line[3:].strip()
         elif line[:1].isdigit() and fn:
-            v = [int(x) for x in line.split()[1:]]
-            a = acc.setdefault((fl, fn), [0] * len(events))
-            for i, x in enumerate(v):
-                a[i] += x
+            p = line.split()
+            a = acc.setdefault((fl, fn, int(p[0])), [0] * len(events))
+            for i, x in enumerate(p[1:]):
+                a[i] += int(x)
     return events, acc
 
 ev, one = load(f"{out}/cg.1")
 _, two = load(f"{out}/cg.2")
 ir, d1 = ev.index("Ir"), ev.index("D1mr")
-# Triangle tests: the kernels' functions, and the lines of kernel.rs and of glam's Vec4 (the
-# 4-wide first stage) inlined into the batch entry points; traversal: everything else inside the
-# batch entry points (the structure's loop, leaf fetch included). Allocation and copying by the
-# harness around the trace are left out.
+zero = [0] * len(ev)
+# The trace alone: the second profile traced the rays once more than the first.
+diff = {k: [y - x for x, y in zip(one.get(k, zero), two.get(k, zero))] for k in set(one) | set(two)}
+
+def kernel_fn(sym):
+    return "Kernel>::" in sym or "plane_hit" in sym or "wt_" in sym
+
+def kernel_code(fl, sym):
+    """The kernels' functions, and kernel.rs and glam's Vec4 (the 4-wide first stage) inlined."""
+    return kernel_fn(sym) or fl.endswith("/kernel.rs") or fl.endswith("/vec4.rs") or fl.endswith("/bvec4a.rs")
+
+# Triangle tests: kernel code; traversal: everything else inside the batch entry points (the
+# structure's loop, leaf fetch included). Allocation and copying by the harness around the trace
+# are left out.
 groups = {"traversal": [0, 0], "triangle tests": [0, 0]}
-for key in set(one) | set(two):
-    fl, fn = key
-    a, b = one.get(key, [0] * len(ev)), two.get(key, [0] * len(ev))
-    d = [y - x for x, y in zip(a, b)]
-    kernel_line = fl.endswith("/kernel.rs") or fl.endswith("/vec4.rs") or fl.endswith("/bvec4a.rs")
-    if "Kernel>::" in fn or "plane_hit" in fn or "wt_" in fn or ("_batch" in fn and kernel_line):
+for (fl, sym, _), d in diff.items():
+    if kernel_fn(sym) or ("_batch" in sym and kernel_code(fl, sym)):
         g = "triangle tests"
-    elif "_batch" in fn:
+    elif "_batch" in sym:
         g = "traversal"
     else:
         continue
@@ -84,18 +91,18 @@ if prims > 0:
 # Finer: each line of the project's own sources is given to the function it lies in (the nearest
 # `fn` line above it), and the functions to phases. Lines of library code inlined into the trace
 # (glam, core) cannot be placed this way and are shown as such.
-import collections
 PHASES = {
     "setup": {"ray_ctx", "root_interval", "clip_box", "direction_signs", "half_width", "prepare",
               "ray_reach", "slack_for_reach", "clip_slabs", "is_well_formed", "traced", "none",
               "intersect", "occluded", "intersect_batch", "occluded_batch", "new"},
-    "node steps": {"step", "margin", "node_margin", "min_or", "max_or", "descend", "view",
-                   "prefetch", "prefetch_index", "is_leaf", "axis", "split", "right", "count",
-                   "index", "push"},
+    "node steps": {"step", "step_within", "margin", "node_margin", "min_or", "max_or", "descend",
+                   "view", "prefetch", "prefetch_index", "is_leaf", "axis", "split", "right",
+                   "count", "index", "push"},
     "leaf fetch, stack": {"pack_lanes", "leaf_closest", "leaf_any", "pack_candidates",
                           "test_closest", "pop", "closest_iterative", "any_stack", "tri", "lanes",
                           "triangle", "hit", "seen"},
 }
+
 def fn_of_lines(path):
     out, cur = [], None
     try:
@@ -107,29 +114,13 @@ def fn_of_lines(path):
     except OSError:
         pass
     return out
-def lines(path):
-    evs, fl, acc = None, None, collections.Counter()
-    fn = None
-    for line in open(path):
-        if line.startswith("events:"):
-            evs = line.split()[1:]
-        elif line.startswith("fl="):
-            fl = line[3:].strip()
-        elif line.startswith("fn="):
-            fn = line[3:].strip()
-        elif line[:1].isdigit() and fn and ("_batch" in fn or "Kernel>::" in fn or "plane_hit" in fn or "wt_" in fn):
-            p = line.split()
-            acc[(fl, fn, int(p[0]))] += int(p[1])
-    return acc
-l1, l2 = lines(f"{out}/cg.1"), lines(f"{out}/cg.2")
+
 fns, phase = {}, collections.Counter()
-for key in set(l1) | set(l2):
-    fl, sym, ln = key
-    d = l2.get(key, 0) - l1.get(key, 0)
-    if "Kernel>::" in sym or "plane_hit" in sym or "wt_" in sym:
-        phase["triangle tests"] += d
+for (fl, sym, ln), d in diff.items():
+    if not ("_batch" in sym or kernel_fn(sym)):
         continue
-    if fl.endswith("/vec4.rs") or fl.endswith("/bvec4a.rs"):
+    d = d[ir]
+    if kernel_fn(sym) or fl.endswith("/vec4.rs") or fl.endswith("/bvec4a.rs"):
         phase["triangle tests"] += d
         continue
     if ln == 0:

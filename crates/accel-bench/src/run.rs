@@ -364,20 +364,10 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             load_scene(dir, scene_arg).with_context(|| format!("scene {scene_arg}"))?;
         overall.set_message(scene.name().to_string());
         let tol = tolerance(&scene, a.tol_rel, None)?;
-        // Each Embree scene is built twice and the faster build is recorded: the first build of a
-        // run pays for Embree's allocator growing (measured: bunny 0.116 s, then 0.023 s), which
-        // says nothing about its builder.
         let timed_build = |robust: bool| -> Result<(EmbreeScene, BuildRecord)> {
-            let mut best: Option<(EmbreeScene, f64)> = None;
-            for _ in 0..2 {
-                let t = Instant::now();
-                let es = EmbreeScene::build(&device, &scene, quality, robust)?;
-                let secs = t.elapsed().as_secs_f64();
-                if best.as_ref().is_none_or(|(_, b)| secs < *b) {
-                    best = Some((es, secs));
-                }
-            }
-            let (es, seconds) = best.expect("two builds");
+            let t = Instant::now();
+            let es = EmbreeScene::build(&device, &scene, quality, robust)?;
+            let seconds = t.elapsed().as_secs_f64();
             let stats = DynAccel::stats(&es);
             Ok((es, BuildRecord { seconds, stats }))
         };

@@ -110,8 +110,11 @@ fn rec<L: KdLayout>(
                     let last = chunk[chunk.len() - 1];
                     f.ref_ids
                         .extend((0..4).map(|l| chunk.get(l).copied().unwrap_or(last)));
-                    let t: Vec<[Vec3; 3]> = chunk.iter().map(|&p| tris[p as usize]).collect();
-                    f.packs.push(Tri4::pack(&t));
+                    let mut t = [tris[last as usize]; 4];
+                    for (slot, &p) in t.iter_mut().zip(chunk) {
+                        *slot = tris[p as usize];
+                    }
+                    f.packs.push(Tri4::pack(&t[..chunk.len()]));
                 }
                 Ok(f.layout.push_leaf(count, off))
             }

@@ -31,6 +31,7 @@ use crate::accel::{Accel, Build, BuildError, BuildStats, Counters};
 use crate::geom::{Aabb, Hit, Ray};
 use crate::kernel::Kernel;
 use crate::scene::Scene;
+use glam::Vec3;
 use params::{BuildAlgo, ShadowTraversal, Traversal};
 use std::marker::PhantomData;
 use std::sync::Arc;
@@ -187,12 +188,17 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     }
 
     pub(crate) fn make_dfs(&self) -> Vec<DfsNode> {
+        self.make_dfs_from(&self.scene.triangle_soup())
+    }
+
+    /// [`KdTree::make_dfs`] from the scene's triangles by id, when the caller has them already.
+    pub(crate) fn make_dfs_from(&self, soup: &[[Vec3; 3]]) -> Vec<DfsNode> {
         flatten::dfs_array(
             &self.layout,
             self.root,
             self.fat,
             |c, i| self.leaf_prims(c, i).as_slice().to_vec(),
-            &self.scene.triangle_soup(),
+            soup,
         )
     }
 

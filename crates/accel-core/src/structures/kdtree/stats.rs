@@ -278,7 +278,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                 ));
             }
         }
-        if !self.dfs.is_empty() && self.dfs != self.make_dfs() {
+        if !self.dfs.is_empty() && self.dfs != self.make_dfs_from(&soup) {
             return Err(
                 "stackless DFS array does not match the tree's boxes and subtree ends".into(),
             );
