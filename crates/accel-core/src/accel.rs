@@ -80,6 +80,26 @@ pub struct BuildStats {
     pub sah_cost: Option<f64>,
 }
 
+/// The work a lazily built structure (`ray5d`) has done so far, cumulative since its build: what
+/// the build made before any ray, plus what tracing materialised. A benchmark reads it before and
+/// after a pass to attribute build work done inside tracing to that pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LazyStats {
+    /// Nodes materialised (including those made by the build itself).
+    pub nodes: u64,
+    /// Candidate references held by the materialised nodes.
+    pub references: u64,
+    /// Bytes of the materialised nodes and candidate lists.
+    pub bytes: u64,
+    /// Node splits performed while tracing (each makes the node's children).
+    pub splits_in_trace: u64,
+    /// Splits refused because the memory cap would have been exceeded (the node answers from its
+    /// own candidate list from then on).
+    pub refused_at_cap: u64,
+    /// Seconds spent splitting nodes inside tracing, summed over threads.
+    pub build_seconds_in_trace: f64,
+}
+
 /// Error from building a structure.
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
@@ -159,6 +179,11 @@ pub trait Accel: Send + Sync {
     fn exact_contract(&self) -> bool {
         true
     }
+    /// For a structure that builds itself lazily while rays are traced, the work done so far;
+    /// `None` for a structure built completely up front (every structure but `ray5d` lazy).
+    fn lazy_stats(&self) -> Option<LazyStats> {
+        None
+    }
 }
 
 /// A structure that can be built from a scene with a parameter set.
@@ -192,6 +217,8 @@ pub trait DynAccel: Send + Sync {
     fn validate(&self) -> Result<(), String>;
     /// See [`Accel::exact_contract`].
     fn exact_contract(&self) -> bool;
+    /// See [`Accel::lazy_stats`].
+    fn lazy_stats(&self) -> Option<LazyStats>;
 }
 
 /// Whether `T` answers `ray` at all, or the facade's guard answers "no hit" for it.
@@ -257,6 +284,9 @@ impl<T: Accel> DynAccel for T {
     }
     fn exact_contract(&self) -> bool {
         Accel::exact_contract(self)
+    }
+    fn lazy_stats(&self) -> Option<LazyStats> {
+        Accel::lazy_stats(self)
     }
 }
 

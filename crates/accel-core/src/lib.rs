@@ -24,7 +24,8 @@ pub(crate) mod traversal;
 pub mod ulp;
 
 pub use accel::{
-    check_budget, Accel, Build, BuildError, BuildStats, Counters, Counts, DynAccel, NoCounters,
+    check_budget, Accel, Build, BuildError, BuildStats, Counters, Counts, DynAccel, LazyStats,
+    NoCounters,
 };
 pub use geom::{Aabb, Hit, Ray, RayBoxData};
 pub use glam::Vec3;
