@@ -91,12 +91,12 @@ pub struct LazyStats {
     pub references: u64,
     /// Bytes of the materialised nodes and candidate lists.
     pub bytes: u64,
-    /// Node splits performed while tracing (each makes the node's children).
-    pub splits_in_trace: u64,
-    /// Splits refused because the memory cap would have been exceeded (the node answers from its
-    /// own candidate list from then on).
+    /// Nodes made while tracing (a lazily built child of a node a ray reached).
+    pub made_in_trace: u64,
+    /// Nodes (or a node's child slots) refused because the memory cap would have been exceeded
+    /// (the parent answers from its own candidate list for rays that would enter them).
     pub refused_at_cap: u64,
-    /// Seconds spent splitting nodes inside tracing, summed over threads.
+    /// Seconds spent making nodes inside tracing, summed over threads.
     pub build_seconds_in_trace: f64,
 }
 

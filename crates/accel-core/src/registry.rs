@@ -115,6 +115,18 @@ fn build_octree(
     }
 }
 
+fn build_ray5d(
+    scene: Arc<Scene>,
+    pairs: &[(String, String)],
+) -> Result<Box<dyn DynAccel>, SpecError> {
+    use crate::structures::ray5d::{Ray5d, Ray5dParams};
+    let p = Ray5dParams::from_pairs("ray5d", Ray5dParams::default(), pairs)?;
+    match p.kernel {
+        KernelKind::MollerTrumbore => wrap("ray5d", Ray5d::<MollerTrumbore>::build(scene, &p)),
+        KernelKind::Watertight => wrap("ray5d", Ray5d::<Watertight>::build(scene, &p)),
+    }
+}
+
 /// All structures, in presentation order.
 pub(crate) static STRUCTURES: &[StructureInfo] = &[
     StructureInfo {
@@ -146,6 +158,12 @@ pub(crate) static STRUCTURES: &[StructureInfo] = &[
         about: "octree of the notes: 8 equal children, triangles in leaves or at inner nodes, front-to-back traversal",
         keys: crate::structures::octree::OctreeParams::KEYS,
         build: build_octree,
+    },
+    StructureInfo {
+        name: "ray5d",
+        about: "5-D ray classification (Arvo & Kirk): 32-way tree over origin x direction, lazily built, thread-safe, memory cap",
+        keys: crate::structures::ray5d::Ray5dParams::KEYS,
+        build: build_ray5d,
     },
     StructureInfo {
         name: "quadtree",

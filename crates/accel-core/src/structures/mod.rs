@@ -7,6 +7,7 @@ pub mod grid;
 pub mod kdtree;
 pub mod octree;
 pub mod quadtree;
+pub mod ray5d;
 pub mod rgrid;
 
 use serde::{Deserialize, Serialize};
