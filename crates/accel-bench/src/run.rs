@@ -9,8 +9,8 @@ use crate::validate::{
 };
 use accel_core::exact::{ErrorFigures, Exact};
 use accel_core::rays::{RayKind, RaySet};
-use accel_core::{AccelSpec, BuildStats, Counts, DynAccel};
-use anyhow::{Context, Result};
+use accel_core::{AccelSpec, BuildStats, Counts, DynAccel, LazyStats, Scene};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use oracle::compare::Comparison;
@@ -36,9 +36,10 @@ pub struct RunArgs {
     /// Ray sets to run.
     #[arg(long, num_args = 1.., default_values_t = ["primary".to_string(), "shadow".into(), "diffuse".into(), "random".into()])]
     pub rays: Vec<String>,
-    /// Rays per ray set.
-    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
-    pub count: u64,
+    /// Rays per ray set; several values give one ray set (same seed, generated separately) and one
+    /// set of records per count, e.g. `--count 1000 10000 100000` for the break-even plot.
+    #[arg(long, num_args = 1.., default_values_t = [4096u64], value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    pub count: Vec<u64>,
     /// Seed of the ray sets.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -77,8 +78,60 @@ fn default_accels() -> Vec<String> {
     v
 }
 
-/// A structure built for a scene, or why it was skipped.
-type Built = Result<(Box<dyn DynAccel>, BuildRecord), String>;
+/// A structure built for a scene, with its build measurements.
+struct BuiltAccel {
+    /// The structure.
+    acc: Box<dyn DynAccel>,
+    /// Its build.
+    build: BuildRecord,
+    /// `lazy_stats()` right after the build: `Some` for a structure that builds itself while
+    /// rays are traced.
+    after_build: Option<LazyStats>,
+}
+
+/// A spec's structure on the current scene, as the records use it.
+enum Slot {
+    /// Not built (brute force above its triangle limit, or not applicable); the reason.
+    Skipped(String),
+    /// Built once up front and shared by every record of the scene.
+    Eager(BuiltAccel),
+    /// Lazily built: every record builds its own, so that no ray set finds the tree grown by
+    /// another (the scene's first build, which has not traced a ray, waits in `pending` for the
+    /// first record).
+    Lazy,
+}
+
+/// Build `spec` on `scene`, time it (single thread) and check its invariants. `Ok(Err(why))`
+/// when the spec does not apply to the scene.
+fn build_one(
+    spec: &AccelSpec,
+    scene: &Arc<Scene>,
+) -> Result<std::result::Result<BuiltAccel, String>> {
+    let t = Instant::now();
+    let acc = match accel_core::spec::build_spec(spec, scene.clone()) {
+        Ok(acc) => acc,
+        Err(accel_core::SpecError::Build {
+            error: accel_core::BuildError::NotApplicable(why),
+            ..
+        }) => return Ok(Err(format!("{} skipped: {why}", spec.name))),
+        Err(e) => return Err(e.into()),
+    };
+    let seconds = t.elapsed().as_secs_f64();
+    let after_build = acc.lazy_stats();
+    acc.validate().map_err(|e| {
+        anyhow::anyhow!(
+            "{}: invalid after build on {}: {e}",
+            spec.name,
+            scene.name()
+        )
+    })?;
+    let stats = acc.stats();
+    Ok(Ok(BuiltAccel {
+        acc,
+        build: BuildRecord { seconds, stats },
+        after_build,
+    }))
+}
 
 /// Build measurements of one structure.
 #[derive(Serialize, Clone)]
@@ -176,6 +229,25 @@ pub struct AccelRecord {
     pub exact_contract: bool,
 }
 
+/// The work of a lazily built structure (`lazy_stats()` is `Some` after its build) in one record:
+/// the record's structure is built fresh for it, and its first pass over the rays is timed alone
+/// (cold), before the warm-up and the interleaved repeats of [`TraceRecord`].
+#[derive(Serialize, Clone)]
+pub struct LazyRecord {
+    /// Seconds of the first pass over the rays, single thread: the tracing plus the splits it made.
+    pub cold_seconds: f64,
+    /// Lazy statistics right after the build, before any ray.
+    pub after_build: LazyStats,
+    /// After the cold pass.
+    pub after_cold: LazyStats,
+    /// After every pass of the record (cold, warm-up, repeats, counter and answer passes).
+    pub after_all: LazyStats,
+    /// Nodes the cold pass materialised: `after_cold.nodes − after_build.nodes`.
+    pub nodes_materialised_by_rays: u64,
+    /// Seconds the cold pass spent splitting nodes (summed over threads; the pass runs on one).
+    pub build_seconds_in_trace: f64,
+}
+
 /// One (scene × ray set × structure) record.
 #[derive(Serialize, Clone)]
 pub struct Record {
@@ -197,6 +269,12 @@ pub struct Record {
     pub agreement: Vec<Comparison>,
     /// Error figures against the exact reference (with `--exact`).
     pub errors: Option<ErrorFigures>,
+    /// For a lazily built structure, the cold pass and the nodes the rays materialised.
+    pub lazy: Option<LazyRecord>,
+    /// Build plus trace seconds, what the break-even plot reads: `build.seconds` plus the cold
+    /// pass (`lazy.cold_seconds`) for a lazily built structure, plus the warm median
+    /// (`trace.median_seconds`) for every other, whose first pass does no building.
+    pub total_seconds_cold: Option<f64>,
 }
 
 /// Embree's own measurements per scene and ray set.
@@ -206,6 +284,8 @@ pub struct EmbreeRecord {
     pub scene: String,
     /// Ray set kind.
     pub rays: String,
+    /// Rays in the ray set.
+    pub count: usize,
     /// `embree` or `embree-robust`.
     pub mode: String,
     /// Build seconds and bytes.
@@ -302,11 +382,103 @@ fn counted(accel: &dyn DynAccel, rays: &RaySet) -> Vec<Counts> {
     counts
 }
 
+/// What one record measured of a structure on a ray set.
+struct Measured {
+    /// The timed passes (warm median, interleaved with Embree).
+    trace: TraceRecord,
+    /// The cold pass and lazy statistics, for a lazily built structure.
+    lazy: Option<LazyRecord>,
+    /// See [`Record::total_seconds_cold`].
+    total_seconds_cold: f64,
+    /// Per-ray counters (counted after the timed passes).
+    counters: CounterRecord,
+    /// The structure's answers, for the agreement checks (traced after the timed passes).
+    answers: Answers,
+}
+
+/// Time `b` on `rays` against Embree (`embree`), then count and collect its answers. A lazily
+/// built structure (`b.after_build` is `Some`) must not have traced a ray since its build: its
+/// first pass is timed alone (cold), then come the warm-up and the interleaved repeats; the
+/// counter and answer passes run last, so they change no timed figure.
+fn measure(
+    b: &BuiltAccel,
+    embree: &dyn DynAccel,
+    rays: &RaySet,
+    repeats: u32,
+    what: &str,
+) -> Result<Measured> {
+    let acc = b.acc.as_ref();
+    let cold = match b.after_build {
+        Some(after_build) => {
+            if acc.lazy_stats() != Some(after_build) {
+                bail!("{what}: lazily built structure traced rays before its record (a build shared across records?)");
+            }
+            let t = Instant::now();
+            std::hint::black_box(run_once(acc, rays));
+            let seconds = t.elapsed().as_secs_f64();
+            let after_cold = acc
+                .lazy_stats()
+                .with_context(|| format!("{what}: lazy_stats() None after a pass"))?;
+            Some((after_build, seconds, after_cold))
+        }
+        None => None,
+    };
+    let (ours, theirs) = time_pair(repeats, acc, embree, rays);
+    let trace = TraceRecord {
+        query: if rays.any_hit { "any" } else { "closest" },
+        threads: 1,
+        repeats,
+        median_seconds: ours,
+        mrays_per_s: rays.rays.len() as f64 / ours / 1e6,
+        embree_median_seconds: theirs,
+        time_ratio_to_embree: ours / theirs,
+    };
+    let counters = counter_record(&counted(acc, rays));
+    let answers = answers(acc, rays, what);
+    let lazy = match cold {
+        Some((after_build, cold_seconds, after_cold)) => Some(LazyRecord {
+            cold_seconds,
+            after_build,
+            after_cold,
+            after_all: acc
+                .lazy_stats()
+                .with_context(|| format!("{what}: lazy_stats() None after the passes"))?,
+            nodes_materialised_by_rays: after_cold.nodes.saturating_sub(after_build.nodes),
+            build_seconds_in_trace: after_cold.build_seconds_in_trace
+                - after_build.build_seconds_in_trace,
+        }),
+        None => None,
+    };
+    let total_seconds_cold = b.build.seconds
+        + lazy
+            .as_ref()
+            .map_or(trace.median_seconds, |l| l.cold_seconds);
+    Ok(Measured {
+        trace,
+        lazy,
+        total_seconds_cold,
+        counters,
+        answers,
+    })
+}
+
+/// `--count` values in the order given, without repeats.
+fn counts(given: &[u64]) -> Vec<usize> {
+    let mut v: Vec<usize> = Vec::new();
+    for &c in given {
+        if !v.contains(&(c as usize)) {
+            v.push(c as usize);
+        }
+    }
+    v
+}
+
 /// Run the matrix.
 pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
     init_threads(a.device.threads)?;
     let quality = parse_quality(&a.device.quality)?;
     let kinds: Vec<RayKind> = a.rays.iter().map(|k| k.parse()).collect::<Result<_, _>>()?;
+    let counts = counts(&a.count);
     let specs: Vec<AccelSpec> = a
         .accel
         .iter()
@@ -341,15 +513,22 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             threads: 1,
             quality: a.device.quality.clone(),
         },
-        config: serde_json::json!({
-            "count": a.count, "seed": a.seed, "repeats": a.repeats, "scenes": scenes,
-            "accels": a.accel, "rays": a.rays, "bruteforce_max_tris": a.bruteforce_max_tris,
-            "tol_rel": a.tol_rel, "timing_threads": 1,
-        }),
+        config: {
+            let mut c = serde_json::json!({
+                "counts": counts, "seed": a.seed, "repeats": a.repeats, "scenes": scenes,
+                "accels": a.accel, "rays": a.rays, "bruteforce_max_tris": a.bruteforce_max_tris,
+                "tol_rel": a.tol_rel, "timing_threads": 1,
+            });
+            // `count` keeps its meaning (the one count of every ray set) where there is one.
+            if let [one] = counts[..] {
+                c["count"] = one.into();
+            }
+            c
+        },
         records: Vec::new(),
         embree_records: Vec::new(),
     };
-    let total = (scenes.len() * kinds.len() * specs.len()) as u64;
+    let total = (scenes.len() * kinds.len() * counts.len() * specs.len()) as u64;
     let overall = ProgressBar::new(total);
     overall.set_style(
         ProgressStyle::with_template(
@@ -374,54 +553,38 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
         let (fast, fast_build) = timed_build(false)?;
         let (robust, robust_build) = timed_build(true)?;
         let exact_ref = a.exact.then(|| Exact::new(scene.clone()));
-        // Per spec (same order as `specs`): the built structure, or why it was skipped.
-        let mut built: Vec<Built> = Vec::new();
+        // Per spec (same order as `specs`): the built structure, or why it was skipped. A lazily
+        // built structure is rebuilt for every record (see `Slot::Lazy`).
+        let mut built: Vec<Slot> = Vec::new();
+        let mut pending: Vec<Option<BuiltAccel>> = Vec::new();
         for spec in &specs {
+            pending.push(None);
             if spec.name == "bruteforce" && scene.num_triangles() > a.bruteforce_max_tris {
                 let why = format!(
                     "bruteforce skipped: {} triangles > --bruteforce-max-tris {}",
                     scene.num_triangles(),
                     a.bruteforce_max_tris
                 );
-                built.push(Err(why));
+                built.push(Slot::Skipped(why));
                 continue;
             }
-            let t = Instant::now();
-            let acc = match accel_core::spec::build_spec(spec, scene.clone()) {
-                Ok(acc) => acc,
-                Err(accel_core::SpecError::Build {
-                    error: accel_core::BuildError::NotApplicable(why),
-                    ..
-                }) => {
-                    built.push(Err(format!("{} skipped: {why}", spec.name)));
-                    continue;
+            built.push(match build_one(spec, &scene)? {
+                Err(why) => Slot::Skipped(why),
+                Ok(b) if b.after_build.is_some() => {
+                    *pending.last_mut().expect("pushed above") = Some(b);
+                    Slot::Lazy
                 }
-                Err(e) => return Err(e.into()),
-            };
-            let secs = t.elapsed().as_secs_f64();
-            acc.validate().map_err(|e| {
-                anyhow::anyhow!(
-                    "{}: invalid after build on {}: {e}",
-                    spec.name,
-                    scene.name()
-                )
-            })?;
-            let stats = acc.stats();
-            built.push(Ok((
-                acc,
-                BuildRecord {
-                    seconds: secs,
-                    stats,
-                },
-            )));
+                Ok(b) => Slot::Eager(b),
+            });
         }
-        // Ray sets come from the default kd-tree; reuse it when it is one of the structures run.
+        // Ray sets come from the default kd-tree; reuse it when it is one of the structures run
+        // (never a lazily built one: tracing would grow it before its records).
         let own_gen = specs
             .iter()
             .zip(&a.accel)
             .zip(&built)
             .find_map(|((_, text), b)| match b {
-                Ok((acc, _)) if text.trim() == GENERATOR_SPEC => Some(acc.as_ref()),
+                Slot::Eager(b) if text.trim() == GENERATOR_SPEC => Some(b.acc.as_ref()),
                 _ => None,
             });
         let fresh_gen;
@@ -433,98 +596,112 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             }
         };
         for &kind in &kinds {
-            let rays = accel_core::rays::generate_with(
-                kind,
-                &scene,
-                a.count as usize,
-                a.seed,
-                gen,
-                &ray_cfg,
-            )?;
-            // Embree's answers are traced once per ray set and compared with every structure.
-            let mut references = vec![
-                ("embree", answers(&fast, &rays, "embree")),
-                ("embree-robust", answers(&robust, &rays, "embree-robust")),
-            ];
-            let exact = exact_ref.as_ref().map(|x| answers(x, &rays, "exact"));
-            let embree_errors: Vec<Option<ErrorFigures>> = references
-                .iter()
-                .map(|(_, ans)| exact.as_ref().map(|e| errors(&scene, &rays, ans, e)))
-                .collect();
-            if let Some(e) = exact {
-                references.push(("exact", e));
-            }
-            for ((mode, es, b), err) in [
-                ("embree", &fast, &fast_build),
-                ("embree-robust", &robust, &robust_build),
-            ]
-            .into_iter()
-            .zip(embree_errors)
-            {
-                let secs = time_median(a.repeats, || {
-                    std::hint::black_box(run_once(es, &rays));
-                });
-                report.embree_records.push(EmbreeRecord {
-                    scene: scene.name().to_string(),
-                    rays: kind.name().to_string(),
-                    mode: mode.to_string(),
-                    build: b.clone(),
-                    median_seconds: secs,
-                    mrays_per_s: rays.rays.len() as f64 / secs / 1e6,
-                    errors: err,
-                });
-            }
-            for ((spec, spec_text), b) in specs.iter().zip(&a.accel).zip(&built) {
-                let skipped = b.as_ref().err().cloned();
-                let acc = b.as_ref().ok();
-                let spec_text = spec_text.clone();
-                let mut rec = Record {
-                    scene: SceneInfo::of(&scene),
-                    rays: RaysRecord {
-                        kind: kind.name().to_string(),
-                        count: rays.rays.len(),
-                        seed: a.seed,
-                    },
-                    accel: AccelRecord {
-                        name: spec.name.clone(),
-                        spec: spec_text,
-                        params: serde_json::Value::Null,
-                        exact_contract: true,
-                    },
-                    skipped,
-                    build: None,
-                    trace: None,
-                    counters: None,
-                    agreement: Vec::new(),
-                    errors: None,
-                };
-                if let Some((acc, build)) = acc {
-                    rec.accel.params = acc.params();
-                    rec.accel.exact_contract = acc.exact_contract();
-                    rec.build = Some(build.clone());
-                    let (ours, theirs) = time_pair(a.repeats, acc.as_ref(), &fast, &rays);
-                    rec.trace = Some(TraceRecord {
-                        query: if rays.any_hit { "any" } else { "closest" },
-                        threads: 1,
-                        repeats: a.repeats,
-                        median_seconds: ours,
-                        mrays_per_s: rays.rays.len() as f64 / ours / 1e6,
-                        embree_median_seconds: theirs,
-                        time_ratio_to_embree: ours / theirs,
-                    });
-                    rec.counters = Some(counter_record(&counted(acc.as_ref(), &rays)));
-                    let ours = answers(acc.as_ref(), &rays, &format!("{} (check)", spec.name));
-                    rec.agreement = references
-                        .iter()
-                        .map(|(name, theirs)| compare(name, &scene, &rays, &ours, theirs, &tol))
-                        .collect();
-                    rec.errors = references
-                        .iter()
-                        .find(|(name, _)| *name == "exact")
-                        .map(|(_, e)| errors(&scene, &rays, &ours, e));
+            for &count in &counts {
+                let rays =
+                    accel_core::rays::generate_with(kind, &scene, count, a.seed, gen, &ray_cfg)?;
+                // Embree's answers are traced once per ray set and compared with every structure.
+                let mut references = vec![
+                    ("embree", answers(&fast, &rays, "embree")),
+                    ("embree-robust", answers(&robust, &rays, "embree-robust")),
+                ];
+                let exact = exact_ref.as_ref().map(|x| answers(x, &rays, "exact"));
+                let embree_errors: Vec<Option<ErrorFigures>> = references
+                    .iter()
+                    .map(|(_, ans)| exact.as_ref().map(|e| errors(&scene, &rays, ans, e)))
+                    .collect();
+                if let Some(e) = exact {
+                    references.push(("exact", e));
                 }
-                overall.inc(1);
-                report.records.push(rec);
+                for ((mode, es, b), err) in [
+                    ("embree", &fast, &fast_build),
+                    ("embree-robust", &robust, &robust_build),
+                ]
+                .into_iter()
+                .zip(embree_errors)
+                {
+                    let secs = time_median(a.repeats, || {
+                        std::hint::black_box(run_once(es, &rays));
+                    });
+                    report.embree_records.push(EmbreeRecord {
+                        scene: scene.name().to_string(),
+                        rays: kind.name().to_string(),
+                        count: rays.rays.len(),
+                        mode: mode.to_string(),
+                        build: b.clone(),
+                        median_seconds: secs,
+                        mrays_per_s: rays.rays.len() as f64 / secs / 1e6,
+                        errors: err,
+                    });
+                }
+                for (((spec, spec_text), slot), first) in
+                    specs.iter().zip(&a.accel).zip(&built).zip(&mut pending)
+                {
+                    // A lazily built structure: this record's own, dropped at the end of it.
+                    let own;
+                    let b: std::result::Result<&BuiltAccel, String> = match slot {
+                        Slot::Skipped(why) => Err(why.clone()),
+                        Slot::Eager(b) => Ok(b),
+                        Slot::Lazy => {
+                            own = match first.take() {
+                                Some(b) => b,
+                                None => build_one(spec, &scene)?.map_err(|why| {
+                                    anyhow::anyhow!("{spec_text}: rebuild refused: {why}")
+                                })?,
+                            };
+                            Ok(&own)
+                        }
+                    };
+                    let mut rec = Record {
+                        scene: SceneInfo::of(&scene),
+                        rays: RaysRecord {
+                            kind: kind.name().to_string(),
+                            count: rays.rays.len(),
+                            seed: a.seed,
+                        },
+                        accel: AccelRecord {
+                            name: spec.name.clone(),
+                            spec: spec_text.clone(),
+                            params: serde_json::Value::Null,
+                            exact_contract: true,
+                        },
+                        skipped: b.as_ref().err().cloned(),
+                        build: None,
+                        trace: None,
+                        counters: None,
+                        agreement: Vec::new(),
+                        errors: None,
+                        lazy: None,
+                        total_seconds_cold: None,
+                    };
+                    if let Ok(b) = b {
+                        rec.accel.params = b.acc.params();
+                        rec.accel.exact_contract = b.acc.exact_contract();
+                        rec.build = Some(b.build.clone());
+                        let m = measure(
+                            b,
+                            &fast,
+                            &rays,
+                            a.repeats,
+                            &format!("{} (check)", spec.name),
+                        )?;
+                        rec.trace = Some(m.trace);
+                        rec.counters = Some(m.counters);
+                        rec.lazy = m.lazy;
+                        rec.total_seconds_cold = Some(m.total_seconds_cold);
+                        rec.agreement = references
+                            .iter()
+                            .map(|(name, theirs)| {
+                                compare(name, &scene, &rays, &m.answers, theirs, &tol)
+                            })
+                            .collect();
+                        rec.errors = references
+                            .iter()
+                            .find(|(name, _)| *name == "exact")
+                            .map(|(_, e)| errors(&scene, &rays, &m.answers, e));
+                    }
+                    overall.inc(1);
+                    report.records.push(rec);
+                }
             }
         }
         results::write_json_atomic(&a.out, &report)?;
@@ -539,8 +716,8 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
 
 fn print_summary(r: &RunReport) {
     println!(
-        "{:<18} {:<8} {:<24} {:>9} {:>10} {:>12} {:>12}",
-        "scene", "rays", "structure", "build s", "Mrays/s", "time/embree", "agree+tie%"
+        "{:<18} {:<8} {:>8} {:<24} {:>9} {:>10} {:>12} {:>12}",
+        "scene", "rays", "count", "structure", "build s", "Mrays/s", "time/embree", "agree+tie%"
     );
     for rec in &r.records {
         match (&rec.build, &rec.trace) {
@@ -551,9 +728,10 @@ fn print_summary(r: &RunReport) {
                     .map(|c| c.verdicts.agree_or_tie_fraction())
                     .fold(1.0, f64::min);
                 println!(
-                    "{:<18} {:<8} {:<24} {:>9.3} {:>10.3} {:>12.2} {:>12.4}",
+                    "{:<18} {:<8} {:>8} {:<24} {:>9.3} {:>10.3} {:>12.2} {:>12.4}",
                     rec.scene.name,
                     rec.rays.kind,
+                    rec.rays.count,
                     rec.accel.spec,
                     b.seconds,
                     t.mrays_per_s,
@@ -562,9 +740,10 @@ fn print_summary(r: &RunReport) {
                 );
             }
             _ => println!(
-                "{:<18} {:<8} {:<24} {}",
+                "{:<18} {:<8} {:>8} {:<24} {}",
                 rec.scene.name,
                 rec.rays.kind,
+                rec.rays.count,
                 rec.accel.spec,
                 rec.skipped.as_deref().unwrap_or("skipped")
             ),
