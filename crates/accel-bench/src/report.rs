@@ -27,7 +27,14 @@ pub struct ReportArgs {
 /// One measured record, as read back from the file.
 struct Row {
     scene: String,
+    /// Ray kind, with the count when the file holds several counts (labels and tables).
     rays: String,
+    /// Ray kind.
+    kind: String,
+    /// Rays in the ray set.
+    count: Option<u64>,
+    /// Build plus trace seconds (`total_seconds_cold`), when the file has it.
+    total_cold: Option<f64>,
     spec: String,
     time_ratio: f64,
     mrays: f64,
@@ -50,10 +57,32 @@ fn exact_errors(e: &Value) -> Option<(f64, f64)> {
     Some((e["error_rate"].as_f64()? * 1e6, e["ulp_mean"].as_f64()?))
 }
 
+/// Whether the records of a results file have more than one ray count.
+fn several_counts(v: &Value) -> bool {
+    let mut counts: Vec<u64> = v["records"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|r| r["rays"]["count"].as_u64())
+        .collect();
+    counts.sort_unstable();
+    counts.dedup();
+    counts.len() > 1
+}
+
+/// A ray set's label: its kind, and its count when the file has several (`diffuse ×1000`).
+fn rays_label(kind: &str, count: Option<u64>, several: bool) -> String {
+    match count {
+        Some(n) if several => format!("{kind} ×{n}"),
+        _ => kind.to_string(),
+    }
+}
+
 fn rows(v: &Value) -> Result<Vec<Row>> {
     let recs = v["records"]
         .as_array()
         .context("results file has no \"records\" array")?;
+    let multi = several_counts(v);
     let embree_build = |scene: &str| -> f64 {
         v["embree_records"]
             .as_array()
@@ -85,9 +114,14 @@ fn rows(v: &Value) -> Result<Vec<Row>> {
                     .fold(1.0, f64::min)
             })
             .unwrap_or(1.0);
+        let kind = r["rays"]["kind"].as_str().unwrap_or("?").to_string();
+        let count = r["rays"]["count"].as_u64();
         out.push(Row {
             scene: r["scene"]["name"].as_str().unwrap_or("?").to_string(),
-            rays: r["rays"]["kind"].as_str().unwrap_or("?").to_string(),
+            rays: rays_label(&kind, count, multi),
+            kind,
+            count,
+            total_cold: r["total_seconds_cold"].as_f64(),
             // A structure without the exact contract (`kdtree:exact=false`) is marked in every
             // table and legend, so its errors are read as the measured price of exactness.
             spec: {
@@ -261,9 +295,12 @@ fn error_points(v: &Value, rows: &[Row]) -> (Vec<Point>, Vec<&'static str>) {
         let Some((err, ulp)) = exact_errors(&e["errors"]) else {
             continue;
         };
-        let fast = embree
-            .iter()
-            .find(|f| f["scene"] == e["scene"] && f["rays"] == e["rays"] && f["mode"] == "embree");
+        let fast = embree.iter().find(|f| {
+            f["scene"] == e["scene"]
+                && f["rays"] == e["rays"]
+                && f["count"] == e["count"]
+                && f["mode"] == "embree"
+        });
         let (Some(t), Some(tf)) = (
             e["median_seconds"].as_f64(),
             fast.and_then(|f| f["median_seconds"].as_f64()),
@@ -384,7 +421,291 @@ fn time_vs_error(v: &Value, rows: &[Row], machine: &str, path: &Path) -> Result<
     Ok(())
 }
 
-fn summary(v: &Value, rows: &[Row]) -> String {
+/// One (scene, ray kind) panel of the break-even plot.
+struct Panel {
+    scene: String,
+    kind: String,
+    /// Per tracer (our specs in order of appearance, then Embree's modes): (rays, build + trace
+    /// seconds), by increasing count.
+    series: Vec<(String, Vec<(u64, f64)>)>,
+}
+
+/// The break-even panels: every (scene, ray kind) whose records (ours, with `total_seconds_cold`)
+/// cover at least two counts. Embree's series is its build plus its median trace per count.
+fn break_even_panels(v: &Value, rows: &[Row]) -> Vec<Panel> {
+    let mut panels: Vec<Panel> = Vec::new();
+    for r in rows {
+        let (Some(n), Some(t)) = (r.count, r.total_cold) else {
+            continue;
+        };
+        if !(t.is_finite() && t > 0.0) {
+            continue;
+        }
+        let i = match panels
+            .iter()
+            .position(|p| p.scene == r.scene && p.kind == r.kind)
+        {
+            Some(i) => i,
+            None => {
+                panels.push(Panel {
+                    scene: r.scene.clone(),
+                    kind: r.kind.clone(),
+                    series: Vec::new(),
+                });
+                panels.len() - 1
+            }
+        };
+        let series = &mut panels[i].series;
+        match series.iter_mut().find(|(s, _)| *s == r.spec) {
+            Some((_, pts)) => pts.push((n, t)),
+            None => series.push((r.spec.clone(), vec![(n, t)])),
+        }
+    }
+    panels.retain(|p| {
+        let mut counts: Vec<u64> = p
+            .series
+            .iter()
+            .flat_map(|(_, pts)| pts.iter().map(|&(n, _)| n))
+            .collect();
+        counts.sort_unstable();
+        counts.dedup();
+        counts.len() >= 2
+    });
+    for p in &mut panels {
+        for mode in ["embree", "embree-robust"] {
+            let pts: Vec<(u64, f64)> = v["embree_records"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter(|e| {
+                    e["scene"].as_str() == Some(p.scene.as_str())
+                        && e["rays"].as_str() == Some(p.kind.as_str())
+                        && e["mode"] == mode
+                })
+                .filter_map(|e| {
+                    let t = e["build"]["seconds"].as_f64()? + e["median_seconds"].as_f64()?;
+                    (t.is_finite() && t > 0.0).then_some((e["count"].as_u64()?, t))
+                })
+                .collect();
+            if !pts.is_empty() {
+                p.series.push((mode.to_string(), pts));
+            }
+        }
+        for (_, pts) in &mut p.series {
+            pts.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        }
+    }
+    panels
+}
+
+/// A log axis label for a ray count: `1e4` at powers of ten, else the integer.
+fn count_label(x: f64) -> String {
+    let e = x.log10().round();
+    if (x - 10f64.powf(e)).abs() <= 1e-6 * x && e >= 3.0 {
+        format!("1e{e}")
+    } else {
+        format!("{x:.0}")
+    }
+}
+
+/// `x` with `digits` significant digits in fixed notation (`0.001272`, `12.3`).
+fn significant(x: f64, digits: i32) -> String {
+    if !(x.is_finite() && x > 0.0) {
+        return format!("{x}");
+    }
+    let decimals = (digits - 1 - x.log10().floor() as i32).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// A log axis label for seconds: two significant digits, trailing zeros dropped.
+fn seconds_label(y: f64) -> String {
+    let t = significant(y, 2);
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
+}
+
+/// Log-log plot of build + trace seconds against the number of rays, one panel per
+/// (scene, ray kind) of `panels`, one line per structure spec and Embree mode.
+fn break_even_chart(panels: &[Panel], machine: &str, path: &Path) -> Result<()> {
+    let cols = panels.len().clamp(1, 3);
+    let nrows = panels.len().div_ceil(cols);
+    let root =
+        SVGBackend::new(path, (620 * cols as u32, 460 * nrows as u32 + 40)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (title, body) = root.split_vertically(40);
+    title.draw(&Text::new(
+        format!(
+            "build + trace time against rays (lazy structures: build + cold first pass), log-log — {machine}"
+        ),
+        (12, 12),
+        ("sans-serif", 18),
+    ))?;
+    // One colour per structure spec across all panels.
+    let mut ours: Vec<&str> = Vec::new();
+    for p in panels {
+        for (t, _) in &p.series {
+            if !t.starts_with("embree") && !ours.contains(&t.as_str()) {
+                ours.push(t);
+            }
+        }
+    }
+    let areas = body.split_evenly((nrows, cols));
+    for (area, p) in areas.iter().zip(panels) {
+        let pts = || p.series.iter().flat_map(|(_, v)| v.iter());
+        let xlo = pts().map(|&(n, _)| n as f64).fold(f64::INFINITY, f64::min) / 1.5;
+        let xhi = pts().map(|&(n, _)| n as f64).fold(0.0, f64::max) * 1.5;
+        let ylo = pts().map(|&(_, t)| t).fold(f64::INFINITY, f64::min) / 1.5;
+        // Head room above the highest point for the legend (upper left).
+        let yhi = pts().map(|&(_, t)| t).fold(0.0, f64::max) * 4.0;
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{} — {} rays", p.scene, p.kind), ("sans-serif", 15))
+            .margin(10)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d((xlo..xhi).log_scale(), (ylo..yhi).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("rays in the ray set (log)")
+            .y_desc("build + trace seconds (log)")
+            .x_label_formatter(&|x| count_label(*x))
+            .y_label_formatter(&|y| seconds_label(*y))
+            .draw()?;
+        for (tracer, pts) in &p.series {
+            let xy: Vec<(f64, f64)> = pts.iter().map(|&(n, t)| (n as f64, t)).collect();
+            let embree = match tracer.as_str() {
+                "embree" => Some(BLACK),
+                "embree-robust" => Some(RGBColor(110, 110, 110)),
+                _ => None,
+            };
+            let color = embree.unwrap_or_else(|| {
+                let i = ours.iter().position(|t| t == tracer).unwrap_or(0);
+                COLORS[i % COLORS.len()]
+            });
+            let line = chart.draw_series(LineSeries::new(xy.clone(), color.stroke_width(2)))?;
+            if embree.is_some() {
+                line.label(tracer.clone()).legend(move |(x, y)| {
+                    EmptyElement::at((x + 8, y))
+                        + PathElement::new(vec![(-8, 0), (8, 0)], color.stroke_width(2))
+                        + TriangleMarker::new((0, 0), 4, color.filled())
+                });
+                chart.draw_series(
+                    xy.iter()
+                        .map(|&q| TriangleMarker::new(q, 5, color.filled())),
+                )?;
+            } else {
+                line.label(tracer.clone()).legend(move |(x, y)| {
+                    EmptyElement::at((x + 8, y))
+                        + PathElement::new(vec![(-8, 0), (8, 0)], color.stroke_width(2))
+                        + Circle::new((0, 0), 3, color.filled())
+                });
+                chart.draw_series(xy.iter().map(|&q| Circle::new(q, 4, color.filled())))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The break-even section of summary.md: per panel, build + trace seconds per tracer and count.
+fn break_even_tables(s: &mut String, panels: &[Panel]) {
+    if panels.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## Break-even: build + trace against rays\n");
+    let _ = writeln!(
+        s,
+        "Seconds of the build plus one trace of the ray set, single thread: for a lazily built structure its build and its first (cold) pass, which includes the splits the rays caused (a fresh build per record); for every other structure and Embree the build and the warm median trace (`total_seconds_cold`; Embree: build + median). Drawn in `break_even.svg`.\n"
+    );
+    for p in panels {
+        let mut counts: Vec<u64> = p
+            .series
+            .iter()
+            .flat_map(|(_, pts)| pts.iter().map(|&(n, _)| n))
+            .collect();
+        counts.sort_unstable();
+        counts.dedup();
+        let _ = writeln!(s, "### {}, {} rays\n", p.scene, p.kind);
+        let head: Vec<String> = counts.iter().map(|n| n.to_string()).collect();
+        let _ = writeln!(s, "| structure | {} |", head.join(" | "));
+        let _ = writeln!(s, "|---|{}", "---:|".repeat(counts.len()));
+        for (tracer, pts) in &p.series {
+            let cells: Vec<String> = counts
+                .iter()
+                .map(|n| {
+                    pts.iter()
+                        .find(|(m, _)| m == n)
+                        .map_or("–".to_string(), |&(_, t)| significant(t, 4))
+                })
+                .collect();
+            let name = if tracer.starts_with("embree") {
+                tracer.clone()
+            } else {
+                format!("`{tracer}`")
+            };
+            let _ = writeln!(s, "| {name} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(s);
+    }
+}
+
+/// The lazily built structures' records (`lazy` in the results file): nodes the rays materialised
+/// and the build time spent inside tracing.
+fn lazy_table(s: &mut String, v: &Value) {
+    let lazy: Vec<&Value> = v["records"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|r| r["lazy"].is_object())
+        .collect();
+    if lazy.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## Lazily built structures\n");
+    let _ = writeln!(
+        s,
+        "Each record builds its own structure; the cold pass is the first trace of the ray set (single thread), timed alone before the warm-up and the repeats. Nodes after all passes include the warm-up, repeats, counter and answer passes.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| scene | rays | count | structure | build s | nodes after build | nodes materialised by rays | nodes after all passes | splits refused at cap | build s in cold pass | cold pass s | warm median s | build + cold s |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for r in lazy {
+        let l = &r["lazy"];
+        let f = |x: &Value| x.as_f64().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | `{}` | {:.4} | {} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            r["scene"]["name"].as_str().unwrap_or("?"),
+            r["rays"]["kind"].as_str().unwrap_or("?"),
+            r["rays"]["count"],
+            r["accel"]["spec"].as_str().unwrap_or("?"),
+            f(&r["build"]["seconds"]),
+            l["after_build"]["nodes"],
+            l["nodes_materialised_by_rays"],
+            l["after_all"]["nodes"],
+            l["after_all"]["refused_at_cap"],
+            f(&l["build_seconds_in_trace"]),
+            f(&l["cold_seconds"]),
+            f(&r["trace"]["median_seconds"]),
+            f(&r["total_seconds_cold"]),
+        );
+    }
+}
+
+fn summary(v: &Value, rows: &[Row], panels: &[Panel]) -> String {
     let m = &v["machine"];
     let mut s = String::new();
     let _ = writeln!(s, "# Benchmark summary\n");
@@ -434,6 +755,8 @@ fn summary(v: &Value, rows: &[Row]) -> String {
         "\nCounters are means per ray (cells stepped, inner nodes visited, leaves visited, ray/primitive tests); refs / tri is stored references per triangle.\n"
     );
     errors_table(&mut s, v);
+    break_even_tables(&mut s, panels);
+    lazy_table(&mut s, v);
     let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
     for r in v["records"].as_array().into_iter().flatten() {
         if let Some(why) = r["skipped"].as_str() {
@@ -474,11 +797,16 @@ fn errors_table(s: &mut String, v: &Value) {
             n("ulp_max")
         )
     };
+    let multi = several_counts(v);
     for r in v["records"].as_array().into_iter().flatten() {
         if r["errors"].is_object() {
             lines.push(row(
                 r["scene"]["name"].as_str().unwrap_or("?"),
-                r["rays"]["kind"].as_str().unwrap_or("?"),
+                &rays_label(
+                    r["rays"]["kind"].as_str().unwrap_or("?"),
+                    r["rays"]["count"].as_u64(),
+                    multi,
+                ),
                 r["accel"]["spec"].as_str().unwrap_or("?"),
                 &r["errors"],
             ));
@@ -488,7 +816,11 @@ fn errors_table(s: &mut String, v: &Value) {
         if e["errors"].is_object() {
             lines.push(row(
                 e["scene"].as_str().unwrap_or("?"),
-                e["rays"].as_str().unwrap_or("?"),
+                &rays_label(
+                    e["rays"].as_str().unwrap_or("?"),
+                    e["count"].as_u64(),
+                    multi,
+                ),
                 e["mode"].as_str().unwrap_or("?"),
                 &e["errors"],
             ));
@@ -570,8 +902,9 @@ fn draw_run(v: &Value, results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
         v["embree"]["version"].as_str().unwrap_or("?")
     );
     let mut written = Vec::new();
+    let panels = break_even_panels(v, &rows);
     let md = out.join("summary.md");
-    crate::results::write_text_atomic(&md, &summary(v, &rows))?;
+    crate::results::write_text_atomic(&md, &summary(v, &rows, &panels))?;
     written.push(md);
     if !rows.is_empty() {
         let p = out.join("time_ratio.svg");
@@ -579,6 +912,12 @@ fn draw_run(v: &Value, results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
         written.push(p);
         let p = out.join("time_vs_error.svg");
         time_vs_error(v, &rows, &machine, &p)?;
+        written.push(p);
+    }
+    // Only when some (scene, ray kind) was run at two or more counts.
+    if !panels.is_empty() {
+        let p = out.join("break_even.svg");
+        break_even_chart(&panels, &machine, &p)?;
         written.push(p);
     }
     Ok(written)
