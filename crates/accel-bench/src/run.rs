@@ -750,3 +750,193 @@ fn print_summary(r: &RunReport) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The lazy bookkeeping of `measure`, with a stand-in for a lazily built structure (ray5d is
+    //! not on this branch): one node materialised per distinct ray traced, up to a cap.
+
+    use super::*;
+    use accel_core::{Accel, Counters, Hit, Ray};
+    use std::collections::HashSet;
+    use std::sync::Mutex;
+
+    /// Grows one node per distinct ray it traces (its "split"), up to `cap`; never hits.
+    struct FakeLazy {
+        cap: usize,
+        state: Mutex<(HashSet<[u32; 6]>, u64, f64)>,
+    }
+
+    impl FakeLazy {
+        fn new(cap: usize) -> FakeLazy {
+            FakeLazy {
+                cap,
+                state: Mutex::new((HashSet::new(), 0, 0.0)),
+            }
+        }
+        fn touch(&self, ray: &Ray) {
+            let t = Instant::now();
+            let key = [ray.org, ray.dir].map(|v| v.to_array().map(f32::to_bits));
+            let key = [
+                key[0][0], key[0][1], key[0][2], key[1][0], key[1][1], key[1][2],
+            ];
+            let mut s = self.state.lock().unwrap();
+            if s.0.contains(&key) {
+                return;
+            }
+            if s.0.len() >= self.cap {
+                s.1 += 1;
+                return;
+            }
+            s.0.insert(key);
+            s.2 += t.elapsed().as_secs_f64();
+        }
+    }
+
+    impl Accel for FakeLazy {
+        fn name(&self) -> String {
+            "fake_lazy".into()
+        }
+        fn params(&self) -> serde_json::Value {
+            serde_json::Value::Null
+        }
+        fn intersect<C: Counters>(&self, ray: &Ray, c: &mut C) -> Option<Hit> {
+            c.node();
+            self.touch(ray);
+            None
+        }
+        fn occluded<C: Counters>(&self, ray: &Ray, c: &mut C) -> bool {
+            c.node();
+            self.touch(ray);
+            false
+        }
+        fn stats(&self) -> BuildStats {
+            BuildStats::default()
+        }
+        fn validate(&self) -> Result<(), String> {
+            Ok(())
+        }
+        fn lazy_stats(&self) -> Option<LazyStats> {
+            let s = self.state.lock().unwrap();
+            let splits = s.0.len() as u64;
+            Some(LazyStats {
+                nodes: 1 + splits,
+                references: 0,
+                bytes: 0,
+                splits_in_trace: splits,
+                refused_at_cap: s.1,
+                build_seconds_in_trace: s.2,
+            })
+        }
+    }
+
+    /// An eagerly built stand-in (no lazy statistics), also standing in for Embree.
+    struct NoHits;
+
+    impl Accel for NoHits {
+        fn name(&self) -> String {
+            "no_hits".into()
+        }
+        fn params(&self) -> serde_json::Value {
+            serde_json::Value::Null
+        }
+        fn intersect<C: Counters>(&self, _: &Ray, c: &mut C) -> Option<Hit> {
+            c.node();
+            None
+        }
+        fn occluded<C: Counters>(&self, _: &Ray, c: &mut C) -> bool {
+            c.node();
+            false
+        }
+        fn stats(&self) -> BuildStats {
+            BuildStats::default()
+        }
+        fn validate(&self) -> Result<(), String> {
+            Ok(())
+        }
+    }
+
+    fn rays(count: usize) -> RaySet {
+        let (scene, cfg) = load_scene(Path::new("."), "sphere:tris=200").unwrap();
+        accel_core::rays::generate_with(RayKind::Random, &scene, count, 1, &NoHits, &cfg).unwrap()
+    }
+
+    fn built(acc: Box<dyn DynAccel>) -> BuiltAccel {
+        let after_build = acc.lazy_stats();
+        BuiltAccel {
+            acc,
+            build: BuildRecord {
+                seconds: 0.5,
+                stats: BuildStats::default(),
+            },
+            after_build,
+        }
+    }
+
+    #[test]
+    fn lazy_record_attributes_the_cold_pass() {
+        let rays = rays(64);
+        let b = built(Box::new(FakeLazy::new(1000)));
+        let m = measure(&b, &NoHits, &rays, 2, "fake").unwrap();
+        let l = m.lazy.expect("a lazy structure gets a lazy record");
+        assert_eq!(l.after_build.nodes, 1);
+        assert_eq!(l.after_cold.nodes, 65, "one node per ray of the cold pass");
+        assert_eq!(l.nodes_materialised_by_rays, 64);
+        // Warm-up, repeats, counter and answer passes trace the same rays: nothing new.
+        assert_eq!(l.after_all, l.after_cold);
+        assert!(l.build_seconds_in_trace > 0.0);
+        assert_eq!(
+            l.build_seconds_in_trace,
+            l.after_cold.build_seconds_in_trace - l.after_build.build_seconds_in_trace
+        );
+        assert!(l.cold_seconds > 0.0);
+        assert_eq!(m.total_seconds_cold, 0.5 + l.cold_seconds);
+        assert_eq!(m.trace.repeats, 2);
+        match m.answers {
+            Answers::Closest(a) => assert_eq!(a.len(), 64),
+            Answers::Any(_) => panic!("random rays are closest-hit queries"),
+        }
+    }
+
+    #[test]
+    fn lazy_record_counts_refused_splits() {
+        let b = built(Box::new(FakeLazy::new(10)));
+        let l = measure(&b, &NoHits, &rays(64), 1, "fake")
+            .unwrap()
+            .lazy
+            .unwrap();
+        assert_eq!(l.nodes_materialised_by_rays, 10);
+        assert_eq!(l.after_cold.refused_at_cap, 54);
+        assert!(l.after_all.refused_at_cap > l.after_cold.refused_at_cap);
+    }
+
+    #[test]
+    fn a_lazy_build_serves_one_record_only() {
+        let b = built(Box::new(FakeLazy::new(1000)));
+        measure(&b, &NoHits, &rays(64), 1, "fake").unwrap();
+        // A second ray set on the same build would find the tree grown: refused.
+        let e = measure(&b, &NoHits, &rays(256), 1, "fake").err().unwrap();
+        assert!(e.to_string().contains("before its record"), "{e}");
+        // A fresh build for it (what `main` does per record) measures its own rays.
+        let fresh = built(Box::new(FakeLazy::new(1000)));
+        let l = measure(&fresh, &NoHits, &rays(256), 1, "fake")
+            .unwrap()
+            .lazy
+            .unwrap();
+        assert_eq!(l.nodes_materialised_by_rays, 256);
+    }
+
+    #[test]
+    fn eager_total_is_build_plus_warm_median() {
+        let b = built(Box::new(NoHits));
+        let m = measure(&b, &NoHits, &rays(64), 3, "no_hits").unwrap();
+        assert!(m.lazy.is_none());
+        assert_eq!(m.total_seconds_cold, 0.5 + m.trace.median_seconds);
+    }
+
+    #[test]
+    fn counts_keep_order_without_repeats() {
+        assert_eq!(counts(&[1000, 64, 1000, 256]), [1000, 64, 256]);
+        assert_eq!(counts(&[4096]), [4096]);
+    }
+}
