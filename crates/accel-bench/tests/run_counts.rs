@@ -1,0 +1,138 @@
+//! `run --count` with several values end to end: one record per count with its own `rays.count`
+//! and `total_seconds_cold`, Embree's records per count, and `report`'s break-even plot (drawn only
+//! when a scene × ray kind was run at two or more counts).
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn bench(args: &[&str]) -> std::process::Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_accel-bench"))
+        .args(args)
+        .output()
+        .expect("run accel-bench");
+    assert!(
+        out.status.success(),
+        "accel-bench {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `run` over a tiny procedural scene with the kd-tree, one repeat, the given counts.
+fn run(out: &Path, counts: &[&str]) -> Value {
+    let mut args = vec![
+        "run",
+        "--scene",
+        "sphere:tris=500",
+        "--accel",
+        "kdtree",
+        "--rays",
+        "primary",
+        "shadow",
+        "--repeats",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--count",
+    ];
+    args.extend(counts);
+    bench(&args);
+    json(out)
+}
+
+fn report(results: &Path, out: &Path) {
+    bench(&[
+        "report",
+        "--results",
+        results.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+}
+
+#[test]
+fn several_counts_give_records_per_count_and_a_break_even_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("r.json");
+    let v = run(&p, &["64", "256"]);
+    assert_eq!(v["complete"], true);
+    assert_eq!(v["config"]["counts"], serde_json::json!([64, 256]));
+    let records = v["records"].as_array().unwrap();
+    assert_eq!(records.len(), 4, "2 ray kinds × 2 counts × 1 structure");
+    for kind in ["primary", "shadow"] {
+        let counts: Vec<u64> = records
+            .iter()
+            .filter(|r| r["rays"]["kind"] == kind)
+            .map(|r| r["rays"]["count"].as_u64().unwrap())
+            .collect();
+        assert_eq!(counts, [64, 256], "{kind}");
+    }
+    for r in records {
+        assert_eq!(r["accel"]["spec"], "kdtree");
+        assert!(r["skipped"].is_null(), "{r}");
+        // The kd-tree is built up front: no lazy record, total = build + warm median.
+        assert!(r["lazy"].is_null(), "{r}");
+        let total = r["total_seconds_cold"].as_f64().unwrap();
+        let want = r["build"]["seconds"].as_f64().unwrap()
+            + r["trace"]["median_seconds"].as_f64().unwrap();
+        assert!((total - want).abs() <= 1e-12 * want, "{total} vs {want}");
+        // Each count is its own ray set, checked in full.
+        let n = r["rays"]["count"].as_u64().unwrap();
+        for c in r["agreement"].as_array().unwrap() {
+            let verdicts = c["verdicts"].as_object().unwrap();
+            let sum: u64 = verdicts.values().map(|x| x.as_u64().unwrap()).sum();
+            assert_eq!(sum, n, "{c}");
+        }
+    }
+    let embree = v["embree_records"].as_array().unwrap();
+    assert_eq!(embree.len(), 8, "2 modes × 2 ray kinds × 2 counts");
+    for n in [64, 256] {
+        assert_eq!(embree.iter().filter(|e| e["count"] == n).count(), 4);
+    }
+
+    let out = dir.path().join("report");
+    report(&p, &out);
+    let svg = std::fs::read_to_string(out.join("break_even.svg")).unwrap();
+    for needle in [
+        "kdtree",
+        "embree-robust",
+        "rays in the ray set",
+        "seconds",
+        "primary rays",
+        "shadow rays",
+    ] {
+        assert!(svg.contains(needle), "break_even.svg lacks {needle:?}");
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("## Break-even"), "{md}");
+    assert!(md.contains("| structure | 64 | 256 |"), "{md}");
+    assert!(
+        !md.contains("## Lazily built structures"),
+        "no lazy records: {md}"
+    );
+}
+
+#[test]
+fn one_count_draws_no_break_even_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("r.json");
+    let v = run(&p, &["64"]);
+    assert_eq!(v["config"]["count"], 64, "a single count keeps `count`");
+    assert!(v["records"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|r| r["rays"]["count"] == 64 && r["total_seconds_cold"].is_f64()));
+    let out = dir.path().join("report");
+    report(&p, &out);
+    assert!(out.join("summary.md").exists());
+    assert!(out.join("time_ratio.svg").exists());
+    assert!(!out.join("break_even.svg").exists());
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(!md.contains("Break-even"), "{md}");
+}
