@@ -498,11 +498,13 @@ fn break_even_panels(v: &Value, rows: &[Row]) -> Vec<Panel> {
     panels
 }
 
-/// A log axis label for a ray count: `1e4` at powers of ten, else the integer.
+/// A log axis label for a ray count: `2e4` from 1000 on when the mantissa is whole, else the
+/// integer.
 fn count_label(x: f64) -> String {
-    let e = x.log10().round();
-    if (x - 10f64.powf(e)).abs() <= 1e-6 * x && e >= 3.0 {
-        format!("1e{e}")
+    let e = x.log10().floor();
+    let m = x / 10f64.powf(e);
+    if e >= 3.0 && (m - m.round()).abs() <= 1e-6 {
+        format!("{}e{e}", m.round())
     } else {
         format!("{x:.0}")
     }
@@ -525,6 +527,24 @@ fn seconds_label(y: f64) -> String {
     } else {
         t
     }
+}
+
+/// Tick values of a log axis over `[lo, hi]`: 1, 2, 5 × 10^k, or only the powers of ten when the
+/// range spans more than three decades.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let wide = hi / lo > 1e3;
+    let mut v = Vec::new();
+    let mut e = lo.log10().floor() as i32;
+    while 10f64.powi(e) <= hi {
+        for m in [1.0, 2.0, 5.0] {
+            let t = m * 10f64.powi(e);
+            if (m == 1.0 || !wide) && t >= lo && t <= hi {
+                v.push(t);
+            }
+        }
+        e += 1;
+    }
+    v
 }
 
 /// Log-log plot of build + trace seconds against the number of rays, one panel per
@@ -565,7 +585,10 @@ fn break_even_chart(panels: &[Panel], machine: &str, path: &Path) -> Result<()> 
             .margin(10)
             .x_label_area_size(45)
             .y_label_area_size(70)
-            .build_cartesian_2d((xlo..xhi).log_scale(), (ylo..yhi).log_scale())?;
+            .build_cartesian_2d(
+                (xlo..xhi).log_scale().with_key_points(log_ticks(xlo, xhi)),
+                (ylo..yhi).log_scale().with_key_points(log_ticks(ylo, yhi)),
+            )?;
         chart
             .configure_mesh()
             .x_desc("rays in the ray set (log)")
@@ -940,4 +963,25 @@ pub fn main(a: ReportArgs) -> Result<()> {
         eprintln!("wrote {}", p.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_labels() {
+        assert_eq!(count_label(1000.0), "1e3");
+        assert_eq!(count_label(20000.0), "2e4");
+        assert_eq!(count_label(1e6), "1e6");
+        assert_eq!(count_label(200.0), "200");
+        assert_eq!(count_label(1500.0), "1500");
+        assert_eq!(seconds_label(0.02), "0.02");
+        assert_eq!(seconds_label(0.5), "0.5");
+        assert_eq!(seconds_label(2.0), "2");
+        assert_eq!(seconds_label(0.0005), "0.0005");
+        assert_eq!(significant(0.0012715, 4), "0.001272");
+        assert_eq!(log_ticks(0.015, 0.6), [0.02, 0.05, 0.1, 0.2, 0.5]);
+        assert_eq!(log_ticks(500.0, 2e6), [1e3, 1e4, 1e5, 1e6]);
+    }
 }
