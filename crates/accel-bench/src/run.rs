@@ -411,7 +411,10 @@ fn measure(
     let cold = match b.after_build {
         Some(after_build) => {
             if acc.lazy_stats() != Some(after_build) {
-                bail!("{what}: lazily built structure traced rays before its record (a build shared across records?)");
+                bail!(
+                    "{what}: the lazily built structure's lazy_stats() changed between its build \
+                     and its record (grown by validate() or by a build shared across records)"
+                );
             }
             let t = Instant::now();
             std::hint::black_box(run_once(acc, rays));
@@ -916,7 +919,7 @@ mod tests {
         measure(&b, &NoHits, &rays(64), 1, "fake").unwrap();
         // A second ray set on the same build would find the tree grown: refused.
         let e = measure(&b, &NoHits, &rays(256), 1, "fake").err().unwrap();
-        assert!(e.to_string().contains("before its record"), "{e}");
+        assert!(e.to_string().contains("between its build"), "{e}");
         // A fresh build for it (what `main` does per record) measures its own rays.
         let fresh = built(Box::new(FakeLazy::new(1000)));
         let l = measure(&fresh, &NoHits, &rays(256), 1, "fake")
