@@ -969,6 +969,81 @@ pub fn main(a: ReportArgs) -> Result<()> {
 mod tests {
     use super::*;
 
+    /// A results file with a lazy structure and the kd-tree at two counts, as `run` writes it.
+    fn lazy_results() -> Value {
+        let rec = |spec: &str, n: u64, total: f64, lazy: Value| {
+            serde_json::json!({
+                "scene": {"name": "bunny", "triangles": 100},
+                "rays": {"kind": "diffuse", "count": n, "seed": 1},
+                "accel": {"name": spec, "spec": spec, "exact_contract": true},
+                "skipped": null,
+                "build": {"seconds": 0.1, "references": 100},
+                "trace": {"median_seconds": 0.01, "mrays_per_s": 1.0, "time_ratio_to_embree": 2.0},
+                "counters": {},
+                "agreement": [],
+                "lazy": lazy,
+                "total_seconds_cold": total,
+            })
+        };
+        let lazy = |n: u64| {
+            serde_json::json!({
+                "cold_seconds": 0.05,
+                "after_build": {"nodes": 1, "refused_at_cap": 0},
+                "after_cold": {"nodes": 1 + n, "refused_at_cap": 0},
+                "after_all": {"nodes": 1 + n, "refused_at_cap": 3},
+                "nodes_materialised_by_rays": n,
+                "build_seconds_in_trace": 0.02,
+            })
+        };
+        serde_json::json!({
+            "kind": "run",
+            "machine": {},
+            "embree": {},
+            "records": [
+                rec("ray5d", 1000, 0.15, lazy(1000)),
+                rec("kdtree", 1000, 0.11, Value::Null),
+                rec("ray5d", 10000, 0.25, lazy(7000)),
+                rec("kdtree", 10000, 0.2, Value::Null),
+            ],
+            "embree_records": [
+                {"scene": "bunny", "rays": "diffuse", "count": 1000, "mode": "embree",
+                 "build": {"seconds": 0.05}, "median_seconds": 0.001},
+                {"scene": "bunny", "rays": "diffuse", "count": 10000, "mode": "embree",
+                 "build": {"seconds": 0.05}, "median_seconds": 0.01},
+            ],
+        })
+    }
+
+    #[test]
+    fn break_even_reads_totals_and_lazy_figures() {
+        let v = lazy_results();
+        let rows = rows(&v).unwrap();
+        let panels = break_even_panels(&v, &rows);
+        assert_eq!(panels.len(), 1);
+        let names: Vec<&str> = panels[0].series.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["ray5d", "kdtree", "embree"]);
+        assert_eq!(panels[0].series[0].1, [(1000, 0.15), (10000, 0.25)]);
+        assert_eq!(
+            panels[0].series[2].1,
+            [(1000, 0.05 + 0.001), (10000, 0.05 + 0.01)]
+        );
+        let md = summary(&v, &rows, &panels);
+        assert!(md.contains("### bunny, diffuse rays"), "{md}");
+        assert!(md.contains("| `ray5d` | 0.1500 | 0.2500 |"), "{md}");
+        assert!(md.contains("## Lazily built structures"), "{md}");
+        assert!(
+            md.contains("| bunny | diffuse | 10000 | `ray5d` | 0.1000 | 1 | 7000 | 7001 | 3 | 0.0200 | 0.0500 | 0.0100 | 0.2500 |"),
+            "{md}"
+        );
+        // Labels carry the count when a file has several.
+        assert!(md.contains("| bunny | diffuse ×1000 | `kdtree` |"), "{md}");
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("be.svg");
+        break_even_chart(&panels, "test machine", &p).unwrap();
+        let svg = std::fs::read_to_string(&p).unwrap();
+        assert!(svg.contains("ray5d") && svg.contains("test machine"));
+    }
+
     #[test]
     fn axis_labels() {
         assert_eq!(count_label(1000.0), "1e3");
