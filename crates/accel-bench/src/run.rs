@@ -826,7 +826,7 @@ mod tests {
                 nodes: 1 + splits,
                 references: 0,
                 bytes: 0,
-                splits_in_trace: splits,
+                made_in_trace: splits,
                 refused_at_cap: s.1,
                 build_seconds_in_trace: s.2,
             })
