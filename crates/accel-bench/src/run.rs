@@ -55,6 +55,11 @@ pub struct RunArgs {
     /// Relative tolerance on t for the comparisons.
     #[arg(long, default_value_t = 1e-4)]
     pub tol_rel: f32,
+    /// Skip a record whose trace passes would take longer than this many seconds, predicted from
+    /// the same structure's per-ray time at the previous (smaller) count of the same scene and
+    /// ray set: the record says skipped, with the prediction and the figure it came from.
+    #[arg(long, value_name = "SECONDS")]
+    pub trace_budget: Option<f64>,
     /// Also trace every ray set with the exact reference: a comparison `exact` per record and the
     /// error figures of every structure and Embree mode against it (`errors`).
     #[arg(long)]
@@ -520,7 +525,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             let mut c = serde_json::json!({
                 "counts": counts, "seed": a.seed, "repeats": a.repeats, "scenes": scenes,
                 "accels": a.accel, "rays": a.rays, "bruteforce_max_tris": a.bruteforce_max_tris,
-                "tol_rel": a.tol_rel, "timing_threads": 1,
+                "tol_rel": a.tol_rel, "timing_threads": 1, "trace_budget": a.trace_budget,
             });
             // `count` keeps its meaning (the one count of every ray set) where there is one.
             if let [one] = counts[..] {
@@ -599,6 +604,9 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             }
         };
         for &kind in &kinds {
+            // Per spec: seconds per ray (the slower of the cold and warm passes) and the count
+            // they were measured at, for --trace-budget.
+            let mut per_ray: Vec<Option<(f64, usize)>> = vec![None; specs.len()];
             for &count in &counts {
                 let rays =
                     accel_core::rays::generate_with(kind, &scene, count, a.seed, gen, &ray_cfg)?;
@@ -636,12 +644,32 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                         errors: err,
                     });
                 }
-                for (((spec, spec_text), slot), first) in
-                    specs.iter().zip(&a.accel).zip(&built).zip(&mut pending)
+                for ((((spec, spec_text), slot), first), last) in specs
+                    .iter()
+                    .zip(&a.accel)
+                    .zip(&built)
+                    .zip(&mut pending)
+                    .zip(&mut per_ray)
                 {
+                    // Passes over the rays a record makes: cold (lazy), warm-up, the repeats,
+                    // counters, answers.
+                    let passes = a.repeats as f64 + 4.0;
+                    let over_budget = match (a.trace_budget, *last) {
+                        (Some(budget), Some((tau, at))) if tau * count as f64 * passes > budget => {
+                            Some(format!(
+                                "{} skipped: its passes over {count} rays would take about {:.0} s \
+                                 (measured {:.2} us per ray at {at} rays), above --trace-budget {budget} s",
+                                spec.name,
+                                tau * count as f64 * passes,
+                                tau * 1e6
+                            ))
+                        }
+                        _ => None,
+                    };
                     // A lazily built structure: this record's own, dropped at the end of it.
                     let own;
                     let b: std::result::Result<&BuiltAccel, String> = match slot {
+                        _ if over_budget.is_some() => Err(over_budget.clone().unwrap_or_default()),
                         Slot::Skipped(why) => Err(why.clone()),
                         Slot::Eager(b) => Ok(b),
                         Slot::Lazy => {
@@ -687,6 +715,9 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                             a.repeats,
                             &format!("{} (check)", spec.name),
                         )?;
+                        let n = rays.rays.len().max(1) as f64;
+                        let cold = m.lazy.as_ref().map_or(0.0, |l| l.cold_seconds);
+                        *last = Some((m.trace.median_seconds.max(cold) / n, rays.rays.len()));
                         rec.trace = Some(m.trace);
                         rec.counters = Some(m.counters);
                         rec.lazy = m.lazy;

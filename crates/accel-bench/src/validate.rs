@@ -194,6 +194,8 @@ struct ValidateReport {
     /// With `--exact`: the error figures of the structure and of each Embree mode against exact.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     errors_vs_exact: Vec<ExactErrors>,
+    /// For a lazily built structure (`ray5d`), the work done by the end of the comparison passes.
+    lazy: Option<accel_core::LazyStats>,
 }
 
 /// One tracer's error figures against the exact reference.
@@ -289,6 +291,16 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         .collect();
 
     print_table(&a.accel, &scene, &rays, &comparisons);
+    let lazy = accel.lazy_stats();
+    if let Some(l) = &lazy {
+        let cap = accel.params()["max_bytes"]
+            .as_u64()
+            .map_or(String::new(), |c| format!(" of the cap max_bytes={c}"));
+        println!(
+            "lazily built while tracing: {} nodes made ({} of them by these rays, {:.3} s inside tracing), {} bytes{cap}, {} refused at the cap",
+            l.nodes, l.made_in_trace, l.build_seconds_in_trace, l.bytes, l.refused_at_cap
+        );
+    }
     if !accel.exact_contract() {
         println!(
             "note: {} does not promise brute force's answers (exact contract off): disagreements are the measured price of dropping the conservative traversal",
@@ -324,6 +336,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         },
         comparisons,
         errors_vs_exact: errors,
+        lazy,
     };
     if let Some(p) = &a.json {
         results::write_json_atomic(p, &report)?;
