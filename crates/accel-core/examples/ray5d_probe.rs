@@ -21,7 +21,7 @@ fn trace(a: &dyn DynAccel, rays: &accel_core::rays::RaySet) -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
-    let dir = std::path::Path::new(".");
+    let dir = std::path::Path::new("bench-scenes");
     let r = accel_core::catalog::resolve(&args[1], dir)?;
     let scene = Arc::new(r.scene);
     let kind: RayKind = args[2].parse()?;

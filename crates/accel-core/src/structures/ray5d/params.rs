@@ -35,7 +35,9 @@ impl BeamTest {
 pub struct Ray5dParams {
     /// A node with at most this many candidates is a leaf.
     pub max_prims: u32,
-    /// A node at this depth is a leaf (root = 0), at most [`MAX_DEPTH`].
+    /// A node at this depth is a leaf (root = 0), at most [`MAX_DEPTH`]. Default 12: the teapot
+    /// in a stadium (`stadium_1000`) needs it (primary rays 24 µs per ray at 8, 1.4–1.8 µs at 12
+    /// and 16), while on bunny shadow rays it costs about 1.5× at 20 000 rays (deeper paths).
     pub max_depth: u32,
     /// A node whose 5-D edge, relative to the root's (origin box and direction square halve
     /// together, so the edge at depth d is 2^-d), is at or below this is a leaf; 0 = no limit.
@@ -55,7 +57,7 @@ impl Default for Ray5dParams {
     fn default() -> Self {
         Ray5dParams {
             max_prims: 16,
-            max_depth: 8,
+            max_depth: 12,
             min_size: 0.0,
             max_bytes: 512 << 20,
             lazy: true,
@@ -68,7 +70,7 @@ impl Default for Ray5dParams {
 impl ParamSet for Ray5dParams {
     const KEYS: &'static [(&'static str, &'static str)] = &[
         ("max_prims", "integer >= 1: a node with at most this many candidates is a leaf (default 16)"),
-        ("max_depth", "integer 0..=20: leaf at this depth (default 8)"),
+        ("max_depth", "integer 0..=20: leaf at this depth (default 12)"),
         ("min_size", "number in [0, 1]: leaf when the node's 5-D edge relative to the root's is at or below it (default 0: no limit)"),
         ("max_bytes", "integer >= 1: memory cap of the materialised tree in bytes; refused splits answer from the node's list (default 536870912)"),
         ("lazy", "true|false: build children when a ray reaches them, or everything up front (default true)"),
