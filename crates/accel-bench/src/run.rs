@@ -604,9 +604,9 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             }
         };
         for &kind in &kinds {
-            // Per spec: seconds per ray (the slower of the cold and warm passes) and the count
-            // they were measured at, for --trace-budget.
-            let mut per_ray: Vec<Option<(f64, usize)>> = vec![None; specs.len()];
+            // Per spec: seconds per ray of the cold pass (lazy structures; 0 otherwise) and of a
+            // warm pass, and the count they were measured at, for --trace-budget.
+            let mut per_ray: Vec<Option<(f64, f64, usize)>> = vec![None; specs.len()];
             for &count in &counts {
                 let rays =
                     accel_core::rays::generate_with(kind, &scene, count, a.seed, gen, &ray_cfg)?;
@@ -651,18 +651,24 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                     .zip(&mut pending)
                     .zip(&mut per_ray)
                 {
-                    // Passes over the rays a record makes: cold (lazy), warm-up, the repeats,
-                    // counters, answers.
-                    let passes = a.repeats as f64 + 4.0;
+                    // Passes over the rays a record makes: the cold pass (lazy structures), then
+                    // warm-up, the repeats, counters and answers at the warm pass's speed. The
+                    // cold pass's per-ray cost is taken as measured at the smaller count, an upper
+                    // bound for a lazy build whose work is shared by more rays.
+                    let warm_passes = a.repeats as f64 + 3.0;
                     let over_budget = match (a.trace_budget, *last) {
-                        (Some(budget), Some((tau, at))) if tau * count as f64 * passes > budget => {
-                            Some(format!(
-                                "{} skipped: its passes over {count} rays would take about {:.0} s \
-                                 (measured {:.2} us per ray at {at} rays), above --trace-budget {budget} s",
-                                spec.name,
-                                tau * count as f64 * passes,
-                                tau * 1e6
-                            ))
+                        (Some(budget), Some((cold, warm, at))) => {
+                            let predicted = (cold + warm * warm_passes) * count as f64;
+                            (predicted > budget).then(|| {
+                                format!(
+                                    "{} skipped: its passes over {count} rays would take about \
+                                     {predicted:.0} s (measured {:.2} us per ray warm, {:.2} cold, \
+                                     at {at} rays), above --trace-budget {budget} s",
+                                    spec.name,
+                                    warm * 1e6,
+                                    cold * 1e6
+                                )
+                            })
                         }
                         _ => None,
                     };
@@ -717,7 +723,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                         )?;
                         let n = rays.rays.len().max(1) as f64;
                         let cold = m.lazy.as_ref().map_or(0.0, |l| l.cold_seconds);
-                        *last = Some((m.trace.median_seconds.max(cold) / n, rays.rays.len()));
+                        *last = Some((cold / n, m.trace.median_seconds / n, rays.rays.len()));
                         rec.trace = Some(m.trace);
                         rec.counters = Some(m.counters);
                         rec.lazy = m.lazy;
