@@ -136,3 +136,91 @@ fn one_count_draws_no_break_even_plot() {
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(!md.contains("Break-even"), "{md}");
 }
+
+#[test]
+fn ray5d_lazy_records_its_cold_pass_and_the_nodes_the_rays_made_and_budgets_skip() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("r.json");
+    bench(&[
+        "run",
+        "--scene",
+        "sphere:tris=800",
+        "--accel",
+        "ray5d",
+        "ray5d:lazy=false,max_depth=2",
+        "--rays",
+        "shadow",
+        "diffuse",
+        "--repeats",
+        "1",
+        "--count",
+        "64",
+        "256",
+        "--out",
+        p.to_str().unwrap(),
+    ]);
+    let v = json(&p);
+    let records = v["records"].as_array().unwrap();
+    assert_eq!(records.len(), 8, "2 kinds × 2 counts × 2 specs");
+    for r in records {
+        assert!(r["skipped"].is_null(), "{r}");
+        for c in r["agreement"].as_array().unwrap() {
+            if c["reference"] != "embree-robust" {
+                continue;
+            }
+            assert_eq!(c["verdicts"]["false_miss"], 0, "{r}");
+            assert_eq!(c["verdicts"]["false_hit"], 0, "{r}");
+        }
+        let total = r["total_seconds_cold"].as_f64().unwrap();
+        let build = r["build"]["seconds"].as_f64().unwrap();
+        if r["accel"]["spec"] == "ray5d" {
+            // Lazy: a fresh build per record, whose cold pass made nodes.
+            let l = &r["lazy"];
+            assert_eq!(l["after_build"]["nodes"], 6, "{r}");
+            assert!(l["nodes_materialised_by_rays"].as_u64().unwrap() > 0, "{r}");
+            assert_eq!(
+                l["after_cold"]["nodes"].as_u64().unwrap(),
+                6 + l["nodes_materialised_by_rays"].as_u64().unwrap()
+            );
+            let cold = l["cold_seconds"].as_f64().unwrap();
+            assert!((total - build - cold).abs() < 1e-9, "{r}");
+            assert!(l["build_seconds_in_trace"].as_f64().unwrap() <= cold, "{r}");
+        } else {
+            assert!(r["lazy"].is_null(), "the eager tree is built up front: {r}");
+            assert!(r["build"]["nodes"].as_u64().unwrap() > 6, "{r}");
+        }
+    }
+    // A budget below what the previous count measured skips the larger count, with the reason.
+    let q = dir.path().join("b.json");
+    bench(&[
+        "run",
+        "--scene",
+        "sphere:tris=800",
+        "--accel",
+        "ray5d",
+        "--rays",
+        "shadow",
+        "--repeats",
+        "1",
+        "--count",
+        "64",
+        "4096",
+        "--trace-budget",
+        "0.000001",
+        "--out",
+        q.to_str().unwrap(),
+    ]);
+    let v = json(&q);
+    let recs = v["records"].as_array().unwrap();
+    assert!(
+        recs[0]["skipped"].is_null(),
+        "the first count is always measured"
+    );
+    let why = recs[1]["skipped"]
+        .as_str()
+        .expect("the larger count is skipped");
+    assert!(
+        why.contains("--trace-budget") && why.contains("at 64 rays"),
+        "{why}"
+    );
+}

@@ -40,8 +40,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let cold = trace(a.as_ref(), &rays);
         let warm = trace(a.as_ref(), &rays);
         let st = a.stats();
+        // Mean candidates per leaf and triangle tests per ray (ray5d specs only).
+        let extra = if s.name == "ray5d" {
+            use accel_core::structures::ray5d::{Ray5d, Ray5dParams};
+            use accel_core::{Accel, Build, ParamSet};
+            let p = Ray5dParams::from_pairs("ray5d", Ray5dParams::default(), &s.params)?;
+            let r = Ray5d::<accel_core::Watertight>::build(scene.clone(), &p)?;
+            let mut c = accel_core::Counts::default();
+            for ray in &rays.rays {
+                if rays.any_hit {
+                    r.occluded(ray, &mut c);
+                } else {
+                    r.intersect(ray, &mut c);
+                }
+            }
+            format!(
+                " leaf cands {:.1} tests/ray {:.1}",
+                r.ray5d_stats().mean_leaf_candidates,
+                c.prims as f64 / count as f64
+            )
+        } else {
+            String::new()
+        };
         println!(
-            "{spec:<40} build {build:8.3} s  cold {cold:8.3} s  warm {warm:8.4} s ({:6.0} ns/ray)  nodes {} refs {} MB {:.1} depth {} lazy {:?}",
+            "{spec:<40} build {build:8.3} s  cold {cold:8.3} s  warm {warm:8.4} s ({:6.0} ns/ray)  nodes {} refs {} MB {:.1} depth {} lazy {:?}{extra}",
             warm / count as f64 * 1e9,
             st.nodes,
             st.references,

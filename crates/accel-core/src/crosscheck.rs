@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 
 /// Parameter variants checked besides each structure's defaults (every one with both kernels):
 /// the other kd-tree layouts, traversals and builds, inner placement in the octree, bbox-only
-/// grid cells and deeper recursive grids. A variant of a structure that is not registered is
-/// skipped.
+/// grid cells, deeper recursive grids and the 5-D tree's separating-axis beam test with tiny
+/// leaves. A variant of a structure that is not registered is skipped.
 pub const VARIANTS: &[&str] = &[
     "kdtree:layout=wide",
     "kdtree:traversal=recursive,shadow=stackless",
@@ -25,6 +25,7 @@ pub const VARIANTS: &[&str] = &[
     "octree:placement=inner",
     "grid:exact_overlap=false,mailbox=false",
     "rgrid:max_depth=3,max_prims=2",
+    "ray5d:test=sat,max_prims=2",
 ];
 
 /// Whether a registered structure traces 3-D triangle scenes with a selectable kernel (every
