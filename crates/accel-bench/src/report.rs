@@ -699,7 +699,7 @@ fn lazy_table(s: &mut String, v: &Value) {
     );
     let _ = writeln!(
         s,
-        "| scene | rays | count | structure | build s | nodes after build | nodes materialised by rays | nodes after all passes | splits refused at cap | build s in cold pass | cold pass s | warm median s | build + cold s |"
+        "| scene | rays | count | structure | build s | nodes after build | nodes materialised by rays | nodes after all passes | nodes refused at cap | build s in cold pass | cold pass s | warm median s | build + cold s |"
     );
     let _ = writeln!(
         s,

@@ -120,16 +120,21 @@ pub fn clip_slabs<const N: usize>(
 
 /// Whether triangle `tri` may touch the closed box `b` (conservative: never `false` when it does).
 pub fn tri_overlaps_box(tri: &[Vec3; 3], b: &Aabb) -> bool {
-    let bmin = b.min.as_dvec3();
-    let bmax = b.max.as_dvec3();
+    tri_overlaps_box_f64(
+        &tri.map(|p| p.as_dvec3()),
+        b.min.as_dvec3(),
+        b.max.as_dvec3(),
+    )
+}
+
+/// [`tri_overlaps_box`] for a triangle and a box given in f64 (the 5-D tree's beam boxes): the
+/// same widening and slacks, so it is conservative for f32 data and for f64 boxes whose bounds
+/// carry a relative error far below [`OVERLAP_WIDEN`].
+pub fn tri_overlaps_box_f64(tri: &[DVec3; 3], bmin: DVec3, bmax: DVec3) -> bool {
     let center = (bmin + bmax) * 0.5;
     let scale = (bmax - bmin).max_element().max(center.abs().max_element());
     let half = (bmax - bmin) * 0.5 + DVec3::splat(scale * OVERLAP_WIDEN);
-    let v = [
-        tri[0].as_dvec3() - center,
-        tri[1].as_dvec3() - center,
-        tri[2].as_dvec3() - center,
-    ];
+    let v = [tri[0] - center, tri[1] - center, tri[2] - center];
     // Slack for the rounding of each projection: relative to the magnitudes involved.
     let mag = v
         .iter()

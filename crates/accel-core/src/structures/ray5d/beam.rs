@@ -33,7 +33,6 @@
 //! as non-increasing that in truth increases by less than that moves the beam by at most
 //! `2·M·1e-12·|n|₁` within the scene (h ≤ 2M there), which is added to the slack.
 
-use crate::conservative::OVERLAP_WIDEN;
 use glam::{DVec3, Vec3};
 
 /// A face of the direction cube: dominant axis `k`, negative sign `neg`.
@@ -224,51 +223,7 @@ pub(crate) fn slab_box(t: &LocalTri, c: &LocalCell, sl: f64) -> Option<(DVec3, D
     ))
 }
 
-/// Whether the triangle `v` may touch the closed box `[bmin, bmax]` (f64 version of
-/// [`crate::conservative::tri_overlaps_box`], same widening and slack): never `false` when it does.
-pub(crate) fn tri_overlaps_box_f64(v: &[DVec3; 3], bmin: DVec3, bmax: DVec3) -> bool {
-    let center = (bmin + bmax) * 0.5;
-    let scale = (bmax - bmin).max_element().max(center.abs().max_element());
-    let half = (bmax - bmin) * 0.5 + DVec3::splat(scale * OVERLAP_WIDEN);
-    let v = [v[0] - center, v[1] - center, v[2] - center];
-    let mag = v
-        .iter()
-        .fold(0.0f64, |m, p| m.max(p.abs().max_element()))
-        .max(half.max_element());
-    let eps = mag * mag * 1e-14;
-    for a in 0..3 {
-        let lo = v[0][a].min(v[1][a]).min(v[2][a]);
-        let hi = v[0][a].max(v[1][a]).max(v[2][a]);
-        if lo > half[a] || hi < -half[a] {
-            return false;
-        }
-    }
-    let e = [v[1] - v[0], v[2] - v[1], v[0] - v[2]];
-    let test = |axis: DVec3| -> bool {
-        if axis == DVec3::ZERO {
-            return true;
-        }
-        let p0 = v[0].dot(axis);
-        let p1 = v[1].dot(axis);
-        let p2 = v[2].dot(axis);
-        let r = half.x * axis.x.abs() + half.y * axis.y.abs() + half.z * axis.z.abs();
-        let slack = eps * (1.0 + axis.abs().max_element() / mag.max(f64::MIN_POSITIVE));
-        !(p0.min(p1).min(p2) > r + slack || p0.max(p1).max(p2) < -r - slack)
-    };
-    if !test(e[0].cross(e[1])) {
-        return false;
-    }
-    for edge in &e {
-        for a in 0..3 {
-            let mut unit = DVec3::ZERO;
-            unit[a] = 1.0;
-            if !test(edge.cross(unit)) {
-                return false;
-            }
-        }
-    }
-    true
-}
+pub(crate) use crate::conservative::tri_overlaps_box_f64;
 
 /// One separating axis of the `sat` test with the triangle's projection on it.
 #[derive(Clone, Copy, Debug, Default)]
