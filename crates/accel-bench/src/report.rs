@@ -880,14 +880,99 @@ fn read_results(path: &Path) -> Result<Value> {
 /// file alone); returns the files written.
 pub fn draw_with(results: &Path, stress: Option<&Path>, out: &Path) -> Result<Vec<PathBuf>> {
     let v = read_results(results)?;
+    let mut written = draw_files(&v, results, stress, out)?;
+    let p = out.join("index.html");
+    crate::results::write_text_atomic(&p, &index_html(&v, results, out, &written))?;
+    written.push(p);
+    Ok(written)
+}
+
+/// Escape text for HTML.
+fn html_escape(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// `index.html`: the machine and date of the run, every plot and image written (relative links,
+/// so the folder can be moved or served as it is), and the summary inline.
+fn index_html(v: &Value, results: &Path, out: &Path, written: &[PathBuf]) -> String {
+    let rel = |p: &Path| {
+        p.strip_prefix(out)
+            .unwrap_or(p)
+            .to_string_lossy()
+            .replace('\\', "/")
+    };
+    let m = &v["machine"];
+    let field = |k: &str| html_escape(m[k].as_str().unwrap_or("?"));
+    let mut h = String::new();
+    let _ = writeln!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>accel-bench report: {}</title>\n<style>body{{font-family:sans-serif;max-width:1500px;margin:1em auto;padding:0 1em}}img{{max-width:100%;border:1px solid #ccc}}figure{{margin:1.5em 0}}pre{{background:#f6f6f6;padding:1em;overflow-x:auto;font-size:12px}}</style>\n</head>\n<body>",
+        html_escape(&results.display().to_string())
+    );
+    let _ = writeln!(
+        h,
+        "<h1>accel-bench report</h1>\n<p>Results file <code>{}</code> (kind <code>{}</code>), run on {} ({} cores, host {}), {}, git {}; Embree {} ({}).</p>",
+        html_escape(&results.display().to_string()),
+        html_escape(v["kind"].as_str().unwrap_or("?")),
+        field("cpu"),
+        m["cores"],
+        field("host"),
+        field("date"),
+        field("git_revision"),
+        html_escape(v["embree"]["version"].as_str().unwrap_or("?")),
+        html_escape(v["embree"]["isa"].as_str().unwrap_or("?")),
+    );
+    let images: Vec<&PathBuf> = written
+        .iter()
+        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("svg" | "png")))
+        .collect();
+    let _ = writeln!(h, "<h2>Plots</h2>\n<ul>");
+    for p in &images {
+        let r = html_escape(&rel(p));
+        let _ = writeln!(h, "<li><a href=\"#{r}\">{r}</a></li>");
+    }
+    let _ = writeln!(h, "</ul>");
+    for p in &images {
+        let r = html_escape(&rel(p));
+        let _ = writeln!(
+            h,
+            "<figure id=\"{r}\"><a href=\"{r}\"><img src=\"{r}\" alt=\"{r}\"></a><figcaption>{r}</figcaption></figure>"
+        );
+    }
+    for p in written
+        .iter()
+        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("md"))
+    {
+        let r = html_escape(&rel(p));
+        let text = std::fs::read_to_string(p).unwrap_or_default();
+        let _ = writeln!(
+            h,
+            "<h2><a href=\"{r}\">{r}</a></h2>\n<pre>{}</pre>",
+            html_escape(&text)
+        );
+    }
+    let _ = writeln!(h, "</body>\n</html>");
+    h
+}
+
+/// Draw every plot and the summary (without `index.html`).
+fn draw_files(
+    v: &Value,
+    results: &Path,
+    stress: Option<&Path>,
+    out: &Path,
+) -> Result<Vec<PathBuf>> {
     if v["kind"] == "stress" {
-        let (md, mut written) = crate::stress::draw(&v, out)?;
+        let (md, mut written) = crate::stress::draw(v, out)?;
         let p = out.join("summary.md");
         crate::results::write_text_atomic(&p, &md)?;
         written.push(p);
         return Ok(written);
     }
-    let mut written = draw_run(&v, results, out)?;
+    let mut written = draw_run(v, results, out)?;
     if let Some(sp) = stress {
         let sv = read_results(sp)?;
         if sv["kind"] != "stress" {
@@ -1042,6 +1127,48 @@ mod tests {
         break_even_chart(&panels, "test machine", &p).unwrap();
         let svg = std::fs::read_to_string(&p).unwrap();
         assert!(svg.contains("ray5d") && svg.contains("test machine"));
+    }
+
+    #[test]
+    fn index_html_links_every_plot_and_every_link_resolves() {
+        let v = lazy_results();
+        let dir = tempfile::tempdir().unwrap();
+        let results = dir.path().join("r.json");
+        std::fs::write(&results, serde_json::to_string(&v).unwrap()).unwrap();
+        let out = dir.path().join("out");
+        let written = draw_with(&results, None, &out).unwrap();
+        let index = out.join("index.html");
+        assert!(written.contains(&index));
+        let html = std::fs::read_to_string(&index).unwrap();
+        // Every plot written is shown, by a relative link.
+        for p in written
+            .iter()
+            .filter(|p| p.extension().is_some_and(|e| e == "svg"))
+        {
+            let name = p.file_name().unwrap().to_str().unwrap();
+            assert!(
+                html.contains(&format!("<img src=\"{name}\"")),
+                "{name} not in index"
+            );
+        }
+        assert!(html.contains("break_even.svg"), "{html}");
+        // Every src/href that is not an anchor names a file in the folder.
+        let mut links = 0;
+        for attr in ["src=\"", "href=\""] {
+            for part in html.split(attr).skip(1) {
+                let target = &part[..part.find('"').unwrap()];
+                if target.starts_with('#') {
+                    continue;
+                }
+                links += 1;
+                assert!(
+                    !target.contains("://") && !target.starts_with('/'),
+                    "{target}"
+                );
+                assert!(out.join(target).is_file(), "{target} does not exist");
+            }
+        }
+        assert!(links >= 3, "{links} links");
     }
 
     #[test]
