@@ -674,11 +674,11 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
                     };
                     // A lazily built structure: this record's own, dropped at the end of it.
                     let own;
-                    let b: std::result::Result<&BuiltAccel, String> = match slot {
-                        _ if over_budget.is_some() => Err(over_budget.clone().unwrap_or_default()),
-                        Slot::Skipped(why) => Err(why.clone()),
-                        Slot::Eager(b) => Ok(b),
-                        Slot::Lazy => {
+                    let b: std::result::Result<&BuiltAccel, String> = match (over_budget, slot) {
+                        (Some(why), _) => Err(why),
+                        (None, Slot::Skipped(why)) => Err(why.clone()),
+                        (None, Slot::Eager(b)) => Ok(b),
+                        (None, Slot::Lazy) => {
                             own = match first.take() {
                                 Some(b) => b,
                                 None => build_one(spec, &scene)?.map_err(|why| {

@@ -133,7 +133,8 @@ fn memory_cap_is_respected_and_answers_stay_exact_at_it() {
     let s = procedural("soup:n=1500,seed=3");
     let rays = rays(&s, 800, 45);
     let truth = brute::<Watertight>(&s, &rays);
-    let roots = 6 * (std::mem::size_of::<usize>() * 12 + 1500 * 8) as u64;
+    // What the six roots alone hold: the bytes of a lazy tree before any ray.
+    let roots = build(&s, Ray5dParams::default()).lazy_now().bytes;
     for lazy in [true, false] {
         for cap in [roots + 20_000, roots + 200_000] {
             let t = build(

@@ -11,7 +11,7 @@
 //! Both tests below are *conservative*: they answer "separate" only when no point of the
 //! triangle lies in the beam (of the fattened cell, see `super` for the fattening):
 //!
-//! - [`box_keeps`] bounds the beam's part inside the triangle's slab `w ∈ [tw0, tw1]`: there
+//! - [`slab_box`] bounds the beam's part inside the triangle's slab `w ∈ [tw0, tw1]`: there
 //!   `h ∈ [max(0, tw0 − ow1), tw1 − ow0]`, and since `h ≥ 0` the products `h·u` over the cell lie
 //!   between `min(h0·u0, h1·u0)` and `max(h0·u1, h1·u1)`, so the part lies in the box
 //!   `w ∈ [max(tw0, ow0), tw1]`, `a ∈ [oa0 + min(h0u0, h1u0), oa1 + max(h0u1, h1u1)]` (b alike).
@@ -191,36 +191,31 @@ fn sweep(o0: f64, o1: f64, h0: f64, h1: f64, s0: f64, s1: f64) -> (f64, f64) {
     (o0 + (h0 * s0).min(h1 * s0), o1 + (h0 * s1).max(h1 * s1))
 }
 
-/// Whether the bounding box of the beam of `c` over the triangle's slab meets the triangle's
-/// bounds (first stage of both tests); `sl` is the absolute rounding slack.
+/// The bounding box of the beam of `c` over the triangle's slab (local coordinates), if it meets
+/// the triangle's bounds (the first stage of both tests; the box is the `box` test's second-stage
+/// box), else `None`; `sl` is the absolute rounding slack.
 #[inline(always)]
-pub(crate) fn box_keeps(t: &LocalTri, c: &LocalCell, sl: f64) -> bool {
-    let Some((h0, h1)) = slab_range(t, c.o_lo[0], c.o_hi[0], sl) else {
-        return false;
-    };
-    let (alo, ahi) = sweep(c.o_lo[1], c.o_hi[1], h0, h1, c.d_lo[0], c.d_hi[0]);
-    if t.hi.y < alo - sl || t.lo.y > ahi + sl {
-        return false;
-    }
-    let (blo, bhi) = sweep(c.o_lo[2], c.o_hi[2], h0, h1, c.d_lo[1], c.d_hi[1]);
-    !(t.hi.z < blo - sl || t.lo.z > bhi + sl)
-}
-
-#[cfg(test)]
-fn box_mask(t: &LocalTri, kids: &[LocalCell; 32], sl: f64) -> u32 {
-    (0..32).fold(0, |m, s| m | (box_keeps(t, &kids[s], sl) as u32) << s)
-}
-
-/// The beam's bounding box over the triangle's slab (local coordinates), for the second stage
-/// of the `box` test; `None` when the beam ends below the slab.
 pub(crate) fn slab_box(t: &LocalTri, c: &LocalCell, sl: f64) -> Option<(DVec3, DVec3)> {
     let (h0, h1) = slab_range(t, c.o_lo[0], c.o_hi[0], sl)?;
     let (alo, ahi) = sweep(c.o_lo[1], c.o_hi[1], h0, h1, c.d_lo[0], c.d_hi[0]);
+    if t.hi.y < alo - sl || t.lo.y > ahi + sl {
+        return None;
+    }
     let (blo, bhi) = sweep(c.o_lo[2], c.o_hi[2], h0, h1, c.d_lo[1], c.d_hi[1]);
+    if t.hi.z < blo - sl || t.lo.z > bhi + sl {
+        return None;
+    }
     Some((
         DVec3::new(t.lo.x.max(c.o_lo[0]), alo, blo),
         DVec3::new(t.hi.x.max(c.o_lo[0]), ahi, bhi),
     ))
+}
+
+#[cfg(test)]
+fn box_mask(t: &LocalTri, kids: &[LocalCell; 32], sl: f64) -> u32 {
+    (0..32).fold(0, |m, s| {
+        m | (slab_box(t, &kids[s], sl).is_some() as u32) << s
+    })
 }
 
 pub(crate) use crate::conservative::tri_overlaps_box_f64;
@@ -423,8 +418,8 @@ mod tests {
             let v: [[f64; 3]; 3] =
                 std::array::from_fn(|_| std::array::from_fn(|_| rng.gen_range(-3.0..3.0)));
             let t = tri(v);
-            let by_box = box_mask(&t, &[c; 32], 0.0) != 0
-                && slab_box(&t, &c, 0.0).is_some_and(|(a, b)| tri_overlaps_box_f64(&t.v, a, b));
+            let by_box =
+                slab_box(&t, &c, 0.0).is_some_and(|(a, b)| tri_overlaps_box_f64(&t.v, a, b));
             let by_sat = by_box && !sat_separates(&t, &c);
             box_kept += by_box as u32;
             sat_kept += by_sat as u32;

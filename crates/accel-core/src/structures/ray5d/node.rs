@@ -5,7 +5,7 @@
 //! so the 31 siblings a ray does not enter cost nothing. The eager build (`lazy=false`) makes
 //! every child of every splittable node up front, level by level, with the same code.
 
-use super::beam::{box_keeps, slab_box, tri_overlaps_box_f64, Cell, Face, SatAxes};
+use super::beam::{slab_box, tri_overlaps_box_f64, Cell, Face, SatAxes};
 use super::beam::{LocalCell, LocalTri};
 use super::params::BeamTest;
 use super::Ray5d;
@@ -151,12 +151,11 @@ impl<K: Kernel> Ray5d<K> {
             .iter()
             .filter(|c| {
                 let t = LocalTri::new(f, &self.soup[c.id as usize]);
-                if !box_keeps(&t, &lc, self.sl) {
+                let Some((lo, hi)) = slab_box(&t, &lc, self.sl) else {
                     return false;
-                }
+                };
                 match self.params.test {
-                    BeamTest::Box => slab_box(&t, &lc, self.sl)
-                        .is_some_and(|(lo, hi)| tri_overlaps_box_f64(&t.v, lo, hi)),
+                    BeamTest::Box => tri_overlaps_box_f64(&t.v, lo, hi),
                     BeamTest::Sat => {
                         let v = t.v.map(|p| p - centre);
                         !SatAxes::new(&v, lc.d_lo, lc.d_hi).separates(rlo, rhi)
