@@ -36,6 +36,8 @@ enum Command {
     Run(run::RunArgs),
     /// The numerical stress suite: adversarial cases × every structure and kernel × Embree, judged by the exact reference.
     Stress(stress::StressArgs),
+    /// Join shard files of one run (`run --shard K/N`) into one results file.
+    Merge(run::merge::MergeArgs),
     /// Draw SVG plots and a Markdown summary from a results file.
     Report(report::ReportArgs),
     /// Random scenes and rays: every structure bit-exact against brute force, disagreements with Embree classified by the exact reference.
@@ -68,6 +70,10 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Validate(a) => validate::main(&dir, a),
         Command::Run(a) => run::main(&dir, a),
+        Command::Merge(a) => {
+            run::merge::main(a)?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Stress(a) => stress::main(a),
         Command::Fuzz(a) => fuzz::main(a),
         Command::Replay(a) => fuzz::repro::main(a),

@@ -5,11 +5,13 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 
-/// Version of the results-file schema; bump on incompatible changes.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the results-file schema; bump on incompatible changes (`merge` and `run --resume`
+/// refuse other versions). 2: `run` files gained suites, units, shards, min/max and all-threads
+/// timing, Embree rows per quality level with packets, budgets, heatmaps and scaling fits.
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The machine a run was measured on.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Machine {
     /// CPU model name.
     pub cpu: String,
@@ -80,7 +82,7 @@ pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<()> {
 }
 
 /// The Embree configuration a results file was measured with.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EmbreeInfo {
     /// Embree version.
     pub version: String,

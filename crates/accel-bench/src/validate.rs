@@ -142,7 +142,7 @@ pub fn load_scene(dir: &Path, arg: &str) -> Result<(Arc<Scene>, RayConfig)> {
 }
 
 /// Scene identity as written into results files.
-#[derive(Serialize, Clone)]
+#[derive(Serialize, serde::Deserialize, Clone, Debug, PartialEq)]
 pub struct SceneInfo {
     /// Name.
     pub name: String,
