@@ -36,6 +36,9 @@ fn run(out: &Path, counts: &[&str]) -> Value {
         "shadow",
         "--repeats",
         "1",
+        "--embree-modes",
+        "embree",
+        "embree-robust",
         "--out",
         out.to_str().unwrap(),
         "--count",
@@ -122,7 +125,7 @@ fn one_count_draws_no_break_even_plot() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("r.json");
     let v = run(&p, &["64"]);
-    assert_eq!(v["config"]["count"], 64, "a single count keeps `count`");
+    assert_eq!(v["config"]["counts"], serde_json::json!([64]));
     assert!(v["records"]
         .as_array()
         .unwrap()

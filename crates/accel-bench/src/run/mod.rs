@@ -884,6 +884,11 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
         None => "run".into(),
     });
     let mut ctx: Option<SceneCtx> = None;
+    // Test hook for --resume: abort the process after this many units are written.
+    let abort_after: Option<usize> = std::env::var("ACCEL_BENCH_ABORT_AFTER_UNITS")
+        .ok()
+        .and_then(|v| v.parse().ok());
+    let mut written = 0usize;
     for unit in todo {
         if ctx.as_ref().is_none_or(|c| c.index != unit.scene_index) {
             drop(ctx.take()); // free the previous scene first
@@ -903,6 +908,12 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
         file.done_units.push(unit.index);
         derive::normalise(&mut file, &plan);
         results::write_json_atomic(&a.out, &file)?;
+        written += 1;
+        if abort_after == Some(written) {
+            // Test hook: die like a killed process (no unwinding, nothing flushed but the file).
+            eprintln!("ACCEL_BENCH_ABORT_AFTER_UNITS={written}: aborting");
+            std::process::abort();
+        }
     }
     file.complete = true;
     derive::normalise(&mut file, &plan);
