@@ -12,5 +12,5 @@ if [ -f "$HOME/.cargo/env" ]; then
 fi
 bash scripts/setup.sh
 cargo build --release -p accel-bench
-./target/release/accel-bench run --exact --out reports/results.json "$@"
+./target/release/accel-bench run --suite default --out reports/results.json "$@"
 ./target/release/accel-bench report --results reports/results.json --out reports
