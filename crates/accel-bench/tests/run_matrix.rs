@@ -85,7 +85,14 @@ fn run_matrix(out: &Path, extra: &[&str]) {
 /// Assert two results files hold the same records (timings aside), and say what differs.
 fn assert_same(a: &Value, b: &Value) {
     let (a, b) = (strip(a, false), strip(b, false));
-    for key in ["records", "embree_records", "heatmaps", "images", "matrix", "done_units"] {
+    for key in [
+        "records",
+        "embree_records",
+        "heatmaps",
+        "images",
+        "matrix",
+        "done_units",
+    ] {
         assert_eq!(a[key], b[key], "{key} differ");
     }
     assert_eq!(a["config"], b["config"]);
@@ -99,7 +106,11 @@ fn shards_merge_into_the_unsharded_run() {
     let whole = dir.path().join("whole.json");
     run_matrix(&whole, &[]);
     let w = json(&whole);
-    assert_eq!(w["matrix"].as_array().unwrap().len(), 10, "2 scenes × 5 members");
+    assert_eq!(
+        w["matrix"].as_array().unwrap().len(),
+        10,
+        "2 scenes × 5 members"
+    );
     assert_eq!(w["records"].as_array().unwrap().len(), 2 * 3 * 2);
     assert_eq!(w["embree_records"].as_array().unwrap().len(), 2 * 2 * 2);
     // Heatmaps for both structures... on both scenes (the first two given), shaded images too.
@@ -112,7 +123,11 @@ fn shards_merge_into_the_unsharded_run() {
         let v = json(&p);
         assert_eq!(v["shard"], serde_json::json!({"index": k, "count": 3}));
         for u in v["done_units"].as_array().unwrap() {
-            assert_eq!(u.as_u64().unwrap() % 3, k as u64 - 1, "unit {u} in shard {k}");
+            assert_eq!(
+                u.as_u64().unwrap() % 3,
+                k as u64 - 1,
+                "unit {u} in shard {k}"
+            );
         }
         shards.push(p);
     }
@@ -135,7 +150,10 @@ fn shards_merge_into_the_unsharded_run() {
     let refuse = |files: &[&Path], needle: &str| {
         let mut args = vec!["merge".to_string()];
         args.extend(files.iter().map(|p| p.display().to_string()));
-        args.extend(["--out".into(), dir.path().join("x.json").display().to_string()]);
+        args.extend([
+            "--out".into(),
+            dir.path().join("x.json").display().to_string(),
+        ]);
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let o = bench_output(&args, &[]);
         let err = String::from_utf8_lossy(&o.stderr);
@@ -183,7 +201,10 @@ fn resume_after_an_interrupted_run_equals_an_uninterrupted_one() {
     let o = bench_output(&other, &[]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("cannot resume") && err.contains("seed"), "{err}");
+    assert!(
+        err.contains("cannot resume") && err.contains("seed"),
+        "{err}"
+    );
     // The right resume finishes it, keeping the four units' records as they were.
     args.push("--resume");
     let o = bench_output(&args, &[]);
@@ -249,18 +270,33 @@ fn budgets_skip_with_the_figure_and_the_run_goes_on() {
     let kd = rec("kdtree");
     assert_eq!(kd["budget"]["budget"], "bytes");
     assert_eq!(kd["budget"]["limit"], 1024.0);
-    assert_eq!(kd["budget"]["figure"], kd["build"]["bytes"].as_f64().unwrap());
+    assert_eq!(
+        kd["budget"]["figure"],
+        kd["build"]["bytes"].as_f64().unwrap()
+    );
     assert!(kd["trace"].is_null());
-    assert!(kd["skipped"].as_str().unwrap().contains("budget bytes=1024"), "{kd}");
+    assert!(
+        kd["skipped"]
+            .as_str()
+            .unwrap()
+            .contains("budget bytes=1024"),
+        "{kd}"
+    );
     let grid = rec("grid");
     assert_eq!(grid["budget"]["budget"], "build_s");
     assert!(grid["budget"]["figure"].as_f64().unwrap() > 1e-9);
     let bf = rec("bruteforce");
     assert_eq!(bf["budget"]["budget"], "tris");
-    assert!(bf["build"].is_null(), "a triangle budget refuses before building");
+    assert!(
+        bf["build"].is_null(),
+        "a triangle budget refuses before building"
+    );
     assert!(bf["skipped"].as_str().unwrap().contains("tris=100"), "{bf}");
     // The structure within its budget is measured.
     let oct = rec("octree");
-    assert!(oct["skipped"].is_null() && oct["trace"].is_object(), "{oct}");
+    assert!(
+        oct["skipped"].is_null() && oct["trace"].is_object(),
+        "{oct}"
+    );
     assert_eq!(v["complete"], true);
 }

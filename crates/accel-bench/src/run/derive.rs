@@ -47,6 +47,9 @@ pub fn power_fit(points: &[(usize, f64)]) -> Option<(f64, f64, f64)> {
     Some((e, a.exp(), r2))
 }
 
+/// (series, member, metric) of a scaling group.
+type GroupKey = (String, String, String);
+
 /// Per scaling series, member and figure: the points (triangles, value) and their power law.
 /// Figures: `build_seconds`, `bytes`, and `trace_seconds:<kind>` at the plan's first count.
 fn scaling_fits(file: &RunFile, plan: &Plan) -> Vec<ScalingFit> {
@@ -58,7 +61,7 @@ fn scaling_fits(file: &RunFile, plan: &Plan) -> Vec<ScalingFit> {
     };
     let count = plan.counts.first().copied().unwrap_or(0);
     // (series, member, metric) → points, in first-seen order.
-    let mut groups: Vec<((String, String, String), Vec<(usize, f64)>)> = Vec::new();
+    let mut groups: Vec<(GroupKey, Vec<(usize, f64)>)> = Vec::new();
     let mut add = |key: (String, String, String), x: usize, y: f64| match groups
         .iter_mut()
         .find(|(k, _)| *k == key)
