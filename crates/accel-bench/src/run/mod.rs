@@ -986,3 +986,67 @@ fn print_summary(r: &RunFile) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        run: RunArgs,
+    }
+
+    #[test]
+    fn results_file_round_trips_through_serde_and_matches_the_documented_version() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("r.json");
+        let scenes = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../bench-scenes");
+        let cli = Cli::parse_from([
+            "run",
+            "--suite",
+            "ci",
+            "--scene",
+            "bunny_lowres",
+            "--accel",
+            "kdtree",
+            "ray5d",
+            "--rays",
+            "primary",
+            "shadow",
+            "--count",
+            "64",
+            "--repeats",
+            "1",
+            "--heatmap-size",
+            "4",
+            "--budget",
+            "ray5d:bytes=1K",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        main(&scenes, cli.run).unwrap();
+        let text = std::fs::read_to_string(&out).unwrap();
+        let written: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let typed = read_run_file(&out).unwrap();
+        // Every field written is read back, bit for bit (floats included).
+        assert_eq!(serde_json::to_value(&typed).unwrap(), written);
+        assert_eq!(typed.schema_version, results::SCHEMA_VERSION);
+        // Every kind of entry is there: a measured record, a budget skip, Embree rows, a heatmap
+        // and a shaded image.
+        assert!(typed.records.iter().any(|r| r.trace.is_some()));
+        assert!(typed.records.iter().any(|r| r.budget.is_some()));
+        assert_eq!(typed.embree_records.len(), 4 * 2);
+        assert_eq!(typed.heatmaps.len(), 1);
+        assert_eq!(typed.images.len(), 1);
+        assert_eq!(typed.images[0].shade.len(), 16);
+        // The README documents this schema version.
+        let readme = std::fs::read_to_string(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../README.md"),
+        )
+        .unwrap();
+        let doc = format!("`schema_version` {}", results::SCHEMA_VERSION);
+        assert!(readme.contains(&doc), "README does not say {doc}");
+    }
+}
