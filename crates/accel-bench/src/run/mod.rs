@@ -256,6 +256,8 @@ struct SceneCtx {
     sets: Vec<RaySetCtx>,
     /// The heatmap camera's square image of primary rays, when made.
     heat: Option<RaySet>,
+    /// Brute force's answers per (ray set index, reference spec), traced when first needed.
+    brute: Vec<((usize, String), Answers)>,
 }
 
 /// The Embree devices of a run.
@@ -285,6 +287,7 @@ impl SceneCtx {
             gen,
             sets: Vec::new(),
             heat: None,
+            brute: Vec::new(),
         })
     }
 
@@ -349,6 +352,50 @@ impl SceneCtx {
             )?);
         }
         Ok(self.heat.as_ref().expect("made above"))
+    }
+
+    /// The bit-exact reference of `spec` on this scene (`None`: brute force itself, a scene above
+    /// the plan's limit, or a structure without one).
+    fn bit_reference(&self, plan: &Plan, spec: &AccelSpec) -> Option<String> {
+        if self.scene.num_triangles() > plan.bitexact_max_tris {
+            return None;
+        }
+        match spec.name.as_str() {
+            "bruteforce" | "bruteforce2d" => None,
+            "quadtree" => Some("bruteforce2d".into()),
+            name if accel_core::crosscheck::is_kernel_structure(name) => {
+                let k = accel_core::crosscheck::spec_kernel(spec).ok()?;
+                Some(format!("bruteforce:kernel={}", k.name()))
+            }
+            _ => None,
+        }
+    }
+
+    /// Compare `ours` (answers to set `si`) bit for bit with brute force `reference`.
+    fn bit_exact(&mut self, si: usize, reference: &str, ours: &Answers) -> Result<schema::BitExact> {
+        let key = (si, reference.to_string());
+        if !self.brute.iter().any(|(k, _)| *k == key) {
+            let spec: AccelSpec = reference.parse()?;
+            let bf = accel_core::spec::build_spec(&spec, self.scene.clone())?;
+            let a = answers(bf.as_ref(), &self.sets[si].rays, reference);
+            self.brute.push((key.clone(), a));
+        }
+        let theirs = &self.brute.iter().find(|(k, _)| *k == key).expect("traced above").1;
+        let same: Vec<bool> = match (ours, theirs) {
+            (Answers::Closest(o), Answers::Closest(t)) => o
+                .iter()
+                .zip(t)
+                .map(|(a, b)| accel_core::crosscheck::identical(a, b))
+                .collect(),
+            (Answers::Any(o), Answers::Any(t)) => o.iter().zip(t).map(|(a, b)| a == b).collect(),
+            _ => bail!("{reference}: answers of another query kind"),
+        };
+        Ok(schema::BitExact {
+            reference: reference.to_string(),
+            rays: same.len() as u64,
+            differing: same.iter().filter(|s| !**s).count() as u64,
+            first: same.iter().position(|s| !*s),
+        })
     }
 
     /// Whether this scene gets heatmaps (asked for, a 3-D scene, a size).
@@ -533,6 +580,7 @@ fn accel_unit(
                 counters: None,
                 agreement: Vec::new(),
                 errors: None,
+                bit_exact: None,
                 lazy: None,
                 total_seconds_cold: None,
             };
@@ -612,6 +660,9 @@ fn accel_unit(
                 .iter()
                 .find(|(name, _)| *name == "exact")
                 .map(|(_, e)| errors(&scene, &set.rays, &m.answers, e));
+            if let Some(r) = ctx.bit_reference(plan, &spec) {
+                rec.bit_exact = Some(ctx.bit_exact(si, &r, &m.answers)?);
+            }
             rec.trace = Some(m.trace);
             rec.counters = Some(m.counters);
             rec.lazy = m.lazy;

@@ -173,6 +173,9 @@ pub struct Plan {
     pub exact: bool,
     /// Side of the square heatmap image (0: none).
     pub heatmap_size: usize,
+    /// Compare every structure bit for bit with brute force of its kernel on scenes up to this
+    /// many triangles (brute force's answers cost rays × triangles).
+    pub bitexact_max_tris: usize,
     /// Build budgets.
     pub budgets: Budgets,
     /// `--trace-budget` seconds, if any.
@@ -313,6 +316,7 @@ pub fn suite(
         repeats: 3,
         exact: true,
         heatmap_size: 96,
+        bitexact_max_tris: 40_000,
         budgets: Budgets::builtin(),
         trace_budget: None,
         tol_rel: 1e-4,

@@ -309,12 +309,30 @@ pub struct Record {
     pub agreement: Vec<Comparison>,
     /// Error figures against the exact reference (with `exact`).
     pub errors: Option<ErrorFigures>,
+    /// Bit-for-bit comparison with brute force of the same kernel (scenes up to the plan's
+    /// `bitexact_max_tris`; not for brute force itself).
+    pub bit_exact: Option<BitExact>,
     /// For a lazily built structure, the cold pass and the nodes the rays materialised.
     pub lazy: Option<LazyRecord>,
     /// Build plus trace seconds, what the break-even plot reads: `build.seconds` plus the cold
     /// pass (`lazy.cold_seconds`) for a lazily built structure, plus the warm median
     /// (`trace.median_seconds`) for every other, whose first pass does no building.
     pub total_seconds_cold: Option<f64>,
+}
+
+/// A structure's answers against brute force with the same kernel, bit for bit: the same
+/// primitive and the same `t`, `u`, `v` bits (closest hit; brute force applies the equal-`t`
+/// lowest-id rule), the same answer (any hit); see `accel_core::crosscheck`.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct BitExact {
+    /// The reference spec (`bruteforce:kernel=watertight|mt`, or `bruteforce2d`).
+    pub reference: String,
+    /// Rays compared.
+    pub rays: u64,
+    /// Rays whose answers differ in any bit.
+    pub differing: u64,
+    /// The first differing ray's index.
+    pub first: Option<usize>,
 }
 
 /// Embree's own row per scene, ray set and mode.
