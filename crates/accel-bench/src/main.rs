@@ -1,6 +1,7 @@
 //! `accel-bench`: validate ray-tracing acceleration structures against Embree 4 and benchmark them.
 
 mod fuzz;
+mod gate;
 mod report;
 mod results;
 mod run;
@@ -36,6 +37,8 @@ enum Command {
     Run(Box<run::RunArgs>),
     /// The numerical stress suite: adversarial cases × every structure and kernel × Embree, judged by the exact reference.
     Stress(stress::StressArgs),
+    /// The CI regression gate: compare a results file with the baseline; exit 0, 1 (regressed) or 2 (bad input).
+    Gate(gate::GateArgs),
     /// Join shard files of one run (`run --shard K/N`) into one results file.
     Merge(run::merge::MergeArgs),
     /// Draw SVG plots and a Markdown summary from a results file.
@@ -70,6 +73,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Validate(a) => validate::main(&dir, a),
         Command::Run(a) => run::main(&dir, *a),
+        Command::Gate(a) => Ok(gate::main(a)),
         Command::Merge(a) => {
             run::merge::main(a)?;
             Ok(ExitCode::SUCCESS)

@@ -372,7 +372,12 @@ impl SceneCtx {
     }
 
     /// Compare `ours` (answers to set `si`) bit for bit with brute force `reference`.
-    fn bit_exact(&mut self, si: usize, reference: &str, ours: &Answers) -> Result<schema::BitExact> {
+    fn bit_exact(
+        &mut self,
+        si: usize,
+        reference: &str,
+        ours: &Answers,
+    ) -> Result<schema::BitExact> {
         let key = (si, reference.to_string());
         if !self.brute.iter().any(|(k, _)| *k == key) {
             let spec: AccelSpec = reference.parse()?;
@@ -380,7 +385,12 @@ impl SceneCtx {
             let a = answers(bf.as_ref(), &self.sets[si].rays, reference);
             self.brute.push((key.clone(), a));
         }
-        let theirs = &self.brute.iter().find(|(k, _)| *k == key).expect("traced above").1;
+        let theirs = &self
+            .brute
+            .iter()
+            .find(|(k, _)| *k == key)
+            .expect("traced above")
+            .1;
         let same: Vec<bool> = match (ours, theirs) {
             (Answers::Closest(o), Answers::Closest(t)) => o
                 .iter()

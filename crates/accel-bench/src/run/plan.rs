@@ -329,6 +329,7 @@ pub fn suite(
         "ci" => {
             plan.scenes = CI_SCENES.iter().map(|s| entry(s, CI_HEATMAPS)).collect();
             plan.counts = vec![1024];
+            plan.repeats = 5;
             plan.heatmap_size = 48;
         }
         "full" => {
