@@ -1,5 +1,6 @@
 //! `accel-bench`: validate ray-tracing acceleration structures against Embree 4 and benchmark them.
 
+mod cache;
 mod fuzz;
 mod report;
 mod results;
