@@ -35,9 +35,6 @@
 //! its list** (a test fails when a file appears in `exact/`, `structures/bruteforce/` or
 //! `oracle/src/embree/` that is neither listed nor named as not answer-defining).
 
-// The module is wired into `run` by the lead; until then its items are used by its tests only.
-#![cfg_attr(not(test), allow(dead_code))]
-
 use crate::trace::Answers;
 use accel_core::{Hit, Ray};
 use anyhow::{bail, Context, Result};
@@ -311,11 +308,6 @@ impl RefCache {
             dir: Some(dir.into()),
             ..RefCache::default()
         }
-    }
-
-    /// A cache in [`DEFAULT_DIR`] under the current directory.
-    pub fn default_dir() -> RefCache {
-        RefCache::new(DEFAULT_DIR)
     }
 
     /// A cache that never loads nor stores (every load is a miss).
@@ -970,7 +962,6 @@ mod tests {
         assert!(!hit);
         assert!(off.load(&key, N).is_none());
         assert_eq!(off.stats().misses, 2);
-        assert_eq!(RefCache::default_dir().dir(), Some(Path::new(DEFAULT_DIR)));
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! files, and budgets turn into skipped records with their figures while the run goes on.
 
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn bench_output(args: &[&str], env: &[(&str, &str)]) -> Output {
@@ -299,4 +299,49 @@ fn budgets_skip_with_the_figure_and_the_run_goes_on() {
         "{oct}"
     );
     assert_eq!(v["complete"], true);
+}
+
+#[test]
+fn reference_cache_is_reused_and_a_corrupt_entry_is_recomputed() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let cache_arg = ["--cache", cache.to_str().unwrap()];
+    let run = |out: &Path| {
+        let mut args: Vec<&str> = MATRIX.to_vec();
+        args.extend(["--out", out.to_str().unwrap()]);
+        args.extend(cache_arg);
+        let o = bench_output(&args, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let first = dir.path().join("first.json");
+    let err = run(&first);
+    assert!(err.contains(" 0 hits"), "a fresh cache misses: {err}");
+    let entries: Vec<PathBuf> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    // 2 scenes × 2 ray sets × (Embree fast, robust, exact, brute force watertight).
+    assert_eq!(entries.len(), 16, "{entries:?}");
+    let second = dir.path().join("second.json");
+    let err = run(&second);
+    assert!(err.contains("16 hits, 0 misses"), "{err}");
+    assert_same(&json(&first), &json(&second));
+    // Flip one byte in the middle of every entry: all detected, recomputed, same records.
+    for e in &entries {
+        let mut b = std::fs::read(e).unwrap();
+        let i = b.len() / 2;
+        b[i] ^= 0x40;
+        std::fs::write(e, b).unwrap();
+    }
+    let third = dir.path().join("third.json");
+    let err = run(&third);
+    assert!(
+        err.contains("corrupt") && err.contains("recomputing"),
+        "{err}"
+    );
+    assert!(err.contains("0 hits, 16 misses (16 corrupt)"), "{err}");
+    assert_same(&json(&first), &json(&third));
+    let err = run(&dir.path().join("fourth.json"));
+    assert!(err.contains("16 hits"), "rewritten valid: {err}");
 }

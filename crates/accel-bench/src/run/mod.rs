@@ -15,6 +15,7 @@ pub mod merge;
 pub mod plan;
 pub mod schema;
 
+use crate::cache::{self, RefCache};
 use crate::results;
 use crate::trace::{answers, compare, errors, Answers};
 use crate::validate::{
@@ -118,6 +119,13 @@ pub struct RunArgs {
     /// Run only the K-th of N deterministic parts of the matrix (join them with `merge`).
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
+    /// Folder of the on-disk reference-answer cache (Embree, brute force, exact), keyed by scene,
+    /// rays, reference and the sources defining its answers.
+    #[arg(long, value_name = "DIR", default_value = cache::DEFAULT_DIR)]
+    pub cache: PathBuf,
+    /// Trace every reference afresh and store nothing.
+    #[arg(long)]
+    pub no_cache: bool,
     /// Continue an interrupted run from `--out` (same plan, shard and revision): its finished
     /// units are kept, the rest run.
     #[arg(long)]
@@ -260,16 +268,18 @@ struct SceneCtx {
     brute: Vec<((usize, String), Answers)>,
 }
 
-/// The Embree devices of a run.
-struct Devices {
+/// What every unit of a run shares: the Embree devices and the reference cache.
+struct Shared {
     /// One thread: every timed build and trace.
     one: Arc<EmbreeDevice>,
     /// Every thread of the pool: Embree's all-threads build time.
     all: Arc<EmbreeDevice>,
+    /// Reference answers on disk (Embree fast and robust, brute force, exact).
+    cache: RefCache,
 }
 
 impl SceneCtx {
-    fn load(dir: &Path, plan: &Plan, index: usize, dev: &Devices) -> Result<SceneCtx> {
+    fn load(dir: &Path, plan: &Plan, index: usize, dev: &Shared) -> Result<SceneCtx> {
         let arg = &plan.scenes[index].arg;
         let (scene, ray_cfg) = load_scene(dir, arg).with_context(|| format!("scene {arg}"))?;
         let tol = tolerance(&scene, plan.tol_rel, None)?;
@@ -312,8 +322,8 @@ impl SceneCtx {
         Ok(self.sets.len() - 1)
     }
 
-    /// Trace the reference answers of set `i` if not yet done.
-    fn refs(&mut self, plan: &Plan, i: usize, dev: &Devices) -> Result<()> {
+    /// Trace the reference answers of set `i` if not yet done (or read them from the cache).
+    fn refs(&mut self, plan: &Plan, i: usize, dev: &Shared) -> Result<()> {
         if self.sets[i].refs.is_some() {
             return Ok(());
         }
@@ -327,12 +337,43 @@ impl SceneCtx {
         }
         let rays = &self.sets[i].rays;
         let robust = self.robust.as_ref().expect("built above");
+        let (hash, n) = (self.scene.content_hash(), rays.rays.len());
+        let query = cache::Query::from_any_hit(rays.any_hit);
+        let key = |r: &cache::Reference| cache::RefKey::new(hash, &rays.rays, query, r);
+        let embree = |robust: bool| {
+            cache::Reference::embree(
+                &dev.one.version_string(),
+                dev.one.isa(),
+                &plan.quality,
+                robust,
+            )
+        };
         let mut refs = vec![
-            ("embree", answers(&self.fast, rays, "embree")),
-            ("embree-robust", answers(robust, rays, "embree-robust")),
+            (
+                "embree",
+                dev.cache
+                    .get_or_compute(&key(&embree(false)), n, || {
+                        answers(&self.fast, rays, "embree")
+                    })
+                    .0,
+            ),
+            (
+                "embree-robust",
+                dev.cache
+                    .get_or_compute(&key(&embree(true)), n, || {
+                        answers(robust, rays, "embree-robust")
+                    })
+                    .0,
+            ),
         ];
         if let Some(x) = &self.exact {
-            refs.push(("exact", answers(x, rays, "exact")));
+            let a = dev
+                .cache
+                .get_or_compute(&key(&cache::Reference::Exact), n, || {
+                    answers(x, rays, "exact")
+                })
+                .0;
+            refs.push(("exact", a));
         }
         self.sets[i].refs = Some(refs);
         Ok(())
@@ -377,12 +418,39 @@ impl SceneCtx {
         si: usize,
         reference: &str,
         ours: &Answers,
+        cache: &RefCache,
     ) -> Result<schema::BitExact> {
         let key = (si, reference.to_string());
         if !self.brute.iter().any(|(k, _)| *k == key) {
             let spec: AccelSpec = reference.parse()?;
-            let bf = accel_core::spec::build_spec(&spec, self.scene.clone())?;
-            let a = answers(bf.as_ref(), &self.sets[si].rays, reference);
+            let rays = &self.sets[si].rays;
+            let trace = || -> Result<Answers> {
+                let bf = accel_core::spec::build_spec(&spec, self.scene.clone())?;
+                Ok(answers(bf.as_ref(), rays, reference))
+            };
+            // 3-D brute force (`bruteforce:kernel=K`) is cached; the 2-D one is cheap and its
+            // sources are not in the cache's code identity.
+            let a = match reference.strip_prefix("bruteforce:kernel=") {
+                Some(kernel) => {
+                    let k = cache::RefKey::new(
+                        self.scene.content_hash(),
+                        &rays.rays,
+                        cache::Query::from_any_hit(rays.any_hit),
+                        &cache::Reference::BruteForce(kernel.to_string()),
+                    );
+                    match cache.load(&k, rays.rays.len()) {
+                        Some(a) => a,
+                        None => {
+                            let a = trace()?;
+                            if let Err(e) = cache.store(&k, &a) {
+                                eprintln!("cache: entry for {reference} not stored: {e:#}");
+                            }
+                            a
+                        }
+                    }
+                }
+                None => trace()?,
+            };
             self.brute.push((key.clone(), a));
         }
         let theirs = &self
@@ -488,7 +556,7 @@ fn accel_unit(
     ctx: &mut SceneCtx,
     plan: &Plan,
     unit: &Unit,
-    dev: &Devices,
+    dev: &Shared,
     bar: &ProgressBar,
 ) -> Result<UnitOut> {
     let spec_text = &unit.member;
@@ -671,7 +739,7 @@ fn accel_unit(
                 .find(|(name, _)| *name == "exact")
                 .map(|(_, e)| errors(&scene, &set.rays, &m.answers, e));
             if let Some(r) = ctx.bit_reference(plan, &spec) {
-                rec.bit_exact = Some(ctx.bit_exact(si, &r, &m.answers)?);
+                rec.bit_exact = Some(ctx.bit_exact(si, &r, &m.answers, &dev.cache)?);
             }
             rec.trace = Some(m.trace);
             rec.counters = Some(m.counters);
@@ -712,7 +780,7 @@ fn embree_unit(
     ctx: &mut SceneCtx,
     plan: &Plan,
     unit: &Unit,
-    dev: &Devices,
+    dev: &Shared,
     bar: &ProgressBar,
 ) -> Result<(Vec<EmbreeRecord>, Option<ShadedImage>)> {
     let (quality_name, robust) = plan::embree_mode(&unit.member, &plan.quality)?;
@@ -868,7 +936,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
         .map_err(anyhow::Error::msg)?;
     let units = plan.units();
     let config = serde_json::to_value(&plan)?;
-    let dev = Devices {
+    let dev = Shared {
         one: Arc::new(EmbreeDevice::new(&EmbreeConfig {
             isa: plan.isa.clone(),
             threads: 1,
@@ -881,6 +949,11 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             quality: parse_quality(&plan.quality)?,
             robust: false,
         })?),
+        cache: if a.no_cache {
+            RefCache::disabled()
+        } else {
+            RefCache::new(&a.cache)
+        },
     };
     let fresh = RunFile {
         schema_version: results::SCHEMA_VERSION,
@@ -981,6 +1054,10 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
     results::write_json_atomic(&a.out, &file)?;
     bar.finish_and_clear();
     print_summary(&file);
+    match dev.cache.dir() {
+        Some(d) => eprintln!("{} ({})", dev.cache.stats(), d.display()),
+        None => eprintln!("reference cache off (--no-cache)"),
+    }
     eprintln!("wrote {}", a.out.display());
     Ok(ExitCode::SUCCESS)
 }
