@@ -87,6 +87,17 @@ else
 fi
 
 # ---------------------------------------------------------------------------------------------
+# 1b. valgrind: the gate's instruction counts (scripts/instructions.sh) and their test
+# ---------------------------------------------------------------------------------------------
+if command -v valgrind >/dev/null 2>&1; then
+    log "valgrind already installed"
+elif have_apt; then
+    apt_install valgrind
+else
+    log "no apt-get and no valgrind: the instruction-count test and scripts/instructions.sh will say so"
+fi
+
+# ---------------------------------------------------------------------------------------------
 # 2. Embree 4
 # ---------------------------------------------------------------------------------------------
 local_embree_ok() {

@@ -65,6 +65,10 @@ pub struct TierPolicy {
     /// Per-figure tolerances, by figure name (e.g. `counters.nodes.p99`, `trace_instructions`).
     #[serde(default)]
     pub figures: BTreeMap<String, f64>,
+    /// Absolute floor: a move smaller than this (in the figure's unit) never regresses (e.g. a
+    /// few hundred instructions of a trivial build, where a percentage means nothing).
+    #[serde(default)]
+    pub floor: f64,
 }
 
 impl TierPolicy {
@@ -97,7 +101,8 @@ impl Policy {
             ("instructions", &p.instructions),
             ("time", &p.time),
         ] {
-            for (k, v) in std::iter::once(("tolerance", &t.tolerance))
+            for (k, v) in [("tolerance", &t.tolerance), ("floor", &t.floor)]
+                .into_iter()
                 .chain(t.figures.iter().map(|(k, v)| (k.as_str(), v)))
             {
                 if !(v.is_finite() && *v >= 0.0) {
@@ -331,7 +336,7 @@ fn judge(
     let tolerance = policy.tolerance_of(figure);
     let verdict = if !worse {
         Verdict::Improved
-    } else if change.abs() > tolerance {
+    } else if change.abs() > tolerance && (cur - base).abs() > policy.floor {
         Verdict::Regressed
     } else {
         Verdict::WithinTolerance
