@@ -33,7 +33,7 @@ enum Command {
     /// Trace one ray set with a structure and with Embree (fast and robust); compare ray by ray.
     Validate(validate::ValidateArgs),
     /// The default benchmark-and-validation run over the default scene set.
-    Run(run::RunArgs),
+    Run(Box<run::RunArgs>),
     /// The numerical stress suite: adversarial cases × every structure and kernel × Embree, judged by the exact reference.
     Stress(stress::StressArgs),
     /// Join shard files of one run (`run --shard K/N`) into one results file.
@@ -69,7 +69,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Validate(a) => validate::main(&dir, a),
-        Command::Run(a) => run::main(&dir, a),
+        Command::Run(a) => run::main(&dir, *a),
         Command::Merge(a) => {
             run::merge::main(a)?;
             Ok(ExitCode::SUCCESS)

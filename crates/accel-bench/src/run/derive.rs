@@ -58,7 +58,8 @@ fn scaling_fits(file: &RunFile, plan: &Plan) -> Vec<ScalingFit> {
     };
     let count = plan.counts.first().copied().unwrap_or(0);
     // (series, member, metric) → points, in first-seen order.
-    let mut groups: Vec<((String, String, String), Vec<(usize, f64)>)> = Vec::new();
+    type Key = (String, String, String);
+    let mut groups: Vec<(Key, Vec<(usize, f64)>)> = Vec::new();
     let mut add = |key: (String, String, String), x: usize, y: f64| match groups
         .iter_mut()
         .find(|(k, _)| *k == key)
