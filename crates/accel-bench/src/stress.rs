@@ -565,23 +565,25 @@ pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let path = out.join("stress.svg");
     let (label_w, head_h, cell_w, cell_h) = (230i32, 190i32, 62i32, 22i32);
+    let title = format!(
+        "stress suite: wrong answers against exact ((false misses + false hits) / rays) — {}, Embree {}",
+        v["machine"]["cpu"].as_str().unwrap_or("?"),
+        v["embree"]["version"].as_str().unwrap_or("none")
+    );
+    let legend = "green: no wrong answer; yellow→red: 1e-5 → 10 % of rays; grey n/a: not applicable (2-D structure on a 3-D case); bold frame and !: differs bit for bit from brute force with the same kernel";
+    // Wide enough for the title and the legend line (about 0.5 font sizes per character).
+    let text_w = |t: &str, size: f64| (t.chars().count() as f64 * size * 0.5) as i32 + 30;
     let size = (
-        (label_w + cell_w * tracers.len() as i32 + 20) as u32,
+        (label_w + cell_w * tracers.len() as i32 + 20)
+            .max(text_w(&title, 14.0))
+            .max(text_w(legend, 11.0)) as u32,
         (head_h + cell_h * cases.len() as i32 + 60) as u32,
     );
     {
         let root = SVGBackend::new(&path, size).into_drawing_area();
         root.fill(&WHITE)?;
         let font = ("sans-serif", 11).into_font();
-        root.draw(&Text::new(
-            format!(
-                "stress suite: wrong answers against exact ((false misses + false hits) / rays) — {}, Embree {}",
-                v["machine"]["cpu"].as_str().unwrap_or("?"),
-                v["embree"]["version"].as_str().unwrap_or("none")
-            ),
-            (10, 12),
-            ("sans-serif", 14).into_font(),
-        ))?;
+        root.draw(&Text::new(title, (10, 12), ("sans-serif", 14).into_font()))?;
         for (j, t) in tracers.iter().enumerate() {
             let x = label_w + cell_w * j as i32 + cell_w / 2 - 5;
             root.draw(&Text::new(
@@ -638,7 +640,7 @@ pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec
             }
         }
         root.draw(&Text::new(
-            "green: no wrong answer; yellow→red: 1e-5 → 10 % of rays; grey n/a: not applicable (2-D structure on a 3-D case); bold frame and !: differs bit for bit from brute force with the same kernel",
+            legend,
             (10, head_h + cell_h * cases.len() as i32 + 20),
             font.clone(),
         ))?;
