@@ -90,9 +90,11 @@ fn several_counts_give_records_per_count_and_a_break_even_plot() {
         }
     }
     let embree = v["embree_records"].as_array().unwrap();
-    assert_eq!(embree.len(), 8, "2 modes × 2 ray kinds × 2 counts");
+    let modes = v["config"]["embree_modes"].as_array().unwrap().len();
+    assert_eq!(modes, 4, "fast, robust, quality low and medium");
+    assert_eq!(embree.len(), 16, "4 modes × 2 ray kinds × 2 counts");
     for n in [64, 256] {
-        assert_eq!(embree.iter().filter(|e| e["count"] == n).count(), 4);
+        assert_eq!(embree.iter().filter(|e| e["count"] == n).count(), 8);
     }
 
     let out = dir.path().join("report");
@@ -122,7 +124,7 @@ fn one_count_draws_no_break_even_plot() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("r.json");
     let v = run(&p, &["64"]);
-    assert_eq!(v["config"]["count"], 64, "a single count keeps `count`");
+    assert_eq!(v["config"]["counts"], serde_json::json!([64]));
     assert!(v["records"]
         .as_array()
         .unwrap()
