@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: set-up if needed, build the harness, then the default benchmark-and-validation run
-# over the scenes shipped in bench-scenes/. Results: reports/results.json; plots (SVG) and
-# summary.md drawn from it into reports/.
+# over the scenes shipped in bench-scenes/. Results: reports/results.json; plots (SVG), heatmaps (PNG),
+# summary.md and index.html drawn from it into reports/.
 # Extra arguments go to `accel-bench run`.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -483,7 +483,9 @@ pub fn draw(
     if timed {
         note.push_str(" Dashed: the Pareto front through the ringed points — no other tracer is both faster and less wrong (lower left is better).");
     }
-    note.push_str(" Per ray set and per kind of error (false miss, false hit, wrong primitive, self-hit): summary.md.");
+    if exact {
+        note.push_str(" Per ray set and per kind of error (false miss, false hit, wrong primitive, self-hit): summary.md.");
+    }
     match rows.iter().find(|r| r.stress) {
         Some(r) if r.categorical => note.push_str(" Stress row: the stress file has no timings, so its panels show the error figures per tracer (x: one position per tracer, colours as in the legend), summed over every case."),
         Some(_) => note.push_str(" Stress row: ns per ray with every thread over all stress cases (tiny scenes: a rough figure), errors summed over every case."),

@@ -155,7 +155,11 @@ fn legend_of(p: &Panel, palette: &Palette) -> Vec<LegendEntry> {
         .iter()
         .map(|l| {
             let label = match l.fit {
-                Some((e, _, r2)) => format!("{}  N^{e:.2}  (r² {r2:.2})", palette.label(&l.member)),
+                Some((e, _, r2)) => {
+                    // No "-0.00" for a flat line.
+                    let e = if e.abs() < 0.005 { 0.0 } else { e };
+                    format!("{}  N^{e:.2}  (r² {r2:.2})", palette.label(&l.member))
+                }
                 None => palette.label(&l.member),
             };
             let mark = match (is_embree(&l.member), l.fit.is_some()) {

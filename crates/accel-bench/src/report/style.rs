@@ -265,7 +265,7 @@ where
 
 /// Estimated width in pixels of `text` at plotters font size `size` (SVG shows it at size/1.24).
 pub fn text_width(text: &str, size: f64) -> u32 {
-    (text.chars().count() as f64 * size * 0.48).ceil() as u32
+    (text.chars().count() as f64 * size * 0.45).ceil() as u32
 }
 
 /// How a legend entry is drawn.

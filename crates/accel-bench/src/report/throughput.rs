@@ -20,6 +20,8 @@ pub struct Groups {
     pub sets: Vec<(String, RaySets)>,
     /// Whether the bars are geometric means over ray kinds.
     pub geomean: bool,
+    /// The one ray kind of every group, when there is only one (left out of the labels).
+    pub only_kind: Option<String>,
 }
 
 impl Groups {
@@ -53,7 +55,11 @@ impl Groups {
                 if per_kind {
                     for k in &kinds {
                         if in_group(k) {
-                            labels.push(format!("{s} / {k}{count_label}"));
+                            labels.push(if kinds.len() == 1 {
+                                format!("{s}{count_label}")
+                            } else {
+                                format!("{s} / {k}{count_label}")
+                            });
                             sets.push((s.to_string(), vec![(k.to_string(), *c)]));
                         }
                     }
@@ -74,15 +80,16 @@ impl Groups {
             labels,
             sets,
             geomean: !per_kind,
+            only_kind: (kinds.len() == 1).then(|| kinds[0].to_string()),
         }
     }
 
     /// The x axis description.
     pub fn x_desc(&self) -> String {
-        if self.geomean {
-            "scene (bars: geometric mean over ray kinds)".into()
-        } else {
-            "scene / ray kind".into()
+        match (&self.only_kind, self.geomean) {
+            (Some(k), _) => format!("scene ({k} rays)"),
+            (None, true) => "scene (bars: geometric mean over ray kinds)".into(),
+            (None, false) => "scene / ray kind".into(),
         }
     }
 
