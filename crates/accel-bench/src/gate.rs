@@ -374,17 +374,7 @@ pub fn compare_runs(base: &RunFile, cur: &RunFile, policy: &Policy) -> Result<Ga
         }
     }
     if base.config != cur.config {
-        let keys: Vec<String> = match (base.config.as_object(), cur.config.as_object()) {
-            (Some(x), Some(y)) => x
-                .keys()
-                .chain(y.keys())
-                .filter(|k| x.get(*k) != y.get(*k))
-                .cloned()
-                .collect::<std::collections::BTreeSet<_>>()
-                .into_iter()
-                .collect(),
-            _ => vec!["config".into()],
-        };
+        let keys = crate::run::merge::config_diff(&base.config, &cur.config);
         return Err(bad(format!(
             "the plans differ in: {} — records do not match up; an intended change of the \
              suite updates the baseline (`accel-bench gate --update --current FILE`)",

@@ -21,6 +21,21 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
+/// The top-level keys in which two plans (`config` values) differ, sorted.
+pub fn config_diff(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
+    match (a.as_object(), b.as_object()) {
+        (Some(x), Some(y)) => x
+            .keys()
+            .chain(y.keys())
+            .filter(|k| x.get(*k) != y.get(*k))
+            .cloned()
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect(),
+        _ => vec!["config".into()],
+    }
+}
+
 /// Why `b` (from `b_name`) cannot join `a` (from `a_name`): the first difference in what fixes the
 /// records (suite, plan, matrix, revision, Embree), or `None`.
 fn mismatch(a: &RunFile, a_name: &str, b: &RunFile, b_name: &str) -> Option<String> {
@@ -38,17 +53,7 @@ fn mismatch(a: &RunFile, a_name: &str, b: &RunFile, b_name: &str) -> Option<Stri
         ));
     }
     if a.config != b.config {
-        let keys: Vec<String> = match (a.config.as_object(), b.config.as_object()) {
-            (Some(x), Some(y)) => x
-                .keys()
-                .chain(y.keys())
-                .filter(|k| x.get(*k) != y.get(*k))
-                .cloned()
-                .collect::<std::collections::BTreeSet<_>>()
-                .into_iter()
-                .collect(),
-            _ => vec!["config".into()],
-        };
+        let keys = config_diff(&a.config, &b.config);
         return Some(format!(
             "the plan in {b_name} differs from {a_name} in: {}",
             keys.join(", ")
