@@ -94,10 +94,10 @@ fn several_counts_give_records_per_count_and_a_break_even_plot() {
     }
     let embree = v["embree_records"].as_array().unwrap();
     let modes = v["config"]["embree_modes"].as_array().unwrap().len();
-    assert_eq!(modes, 4, "fast, robust, quality low and medium");
-    assert_eq!(embree.len(), 16, "4 modes × 2 ray kinds × 2 counts");
+    assert_eq!(modes, 2, "--embree-modes embree embree-robust");
+    assert_eq!(embree.len(), 8, "2 modes × 2 ray kinds × 2 counts");
     for n in [64, 256] {
-        assert_eq!(embree.iter().filter(|e| e["count"] == n).count(), 8);
+        assert_eq!(embree.iter().filter(|e| e["count"] == n).count(), 4);
     }
 
     let out = dir.path().join("report");

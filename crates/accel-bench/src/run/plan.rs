@@ -278,6 +278,9 @@ pub fn folder_scenes(dir: &Path) -> Result<Vec<String>> {
     Ok(v)
 }
 
+/// `full`'s triangle budget for `ray5d` (the scaling series' 262 144-triangle scenes finish).
+const FULL_RAY5D_MAX_TRIS: usize = 300_000;
+
 /// Scenes of the default suite that get heatmaps (when present).
 const DEFAULT_HEATMAPS: &[&str] = &["bunny_lowres", "rooms_4x4"];
 /// The ci suite's scenes: small, shipped or procedural, one 2-D.
@@ -346,6 +349,11 @@ pub fn suite(
                 plan.scenes.extend(files.iter().map(|f| entry(f, &[])));
             }
             plan.scenes.extend(scaling_scenes(scaling_max));
+            // The lazily built 5-D tree's first pass over a million-triangle scene splits roots
+            // of a million candidates and ran > 25 min here on the 1M stadium: no build budget
+            // bounds work done inside tracing, so `full` keeps it to scenes it finishes.
+            plan.budgets
+                .apply(&format!("ray5d:tris={FULL_RAY5D_MAX_TRIS}"))?;
         }
         other => bail!("unknown suite {other:?}; suites: {}", SUITES.join(", ")),
     }
@@ -437,6 +445,12 @@ mod tests {
             "1024 and 4096 each"
         );
         assert!(full.scenes.iter().any(|s| s.arg.ends_with("balloon.obj")));
+        assert_eq!(full.budgets.of("ray5d").tris, Some(FULL_RAY5D_MAX_TRIS));
+        assert_eq!(
+            ci.budgets.of("ray5d").tris,
+            None,
+            "the ci plan (and its baseline) keep none"
+        );
         assert!(suite("nightly", &dir(), None, 0, "high").is_err());
     }
 
