@@ -286,23 +286,17 @@ fn time_figures(r: &Record) -> Vec<(String, f64, f64)> {
     let Some(t) = &r.trace else {
         return Vec::new();
     };
-    let spread = |med: f64, min: f64, max: f64| (max - min) / med;
-    let single = spread(t.median_seconds, t.min_seconds, t.max_seconds).max(spread(
-        t.embree_median_seconds,
-        t.embree_min_seconds,
-        t.embree_max_seconds,
-    ));
     let a = &t.all_threads;
     vec![
         (
             "time_ratio_to_embree".into(),
             t.time_ratio_to_embree,
-            single,
+            t.noise(),
         ),
         (
             "all_threads.time_ratio_to_embree".into(),
             a.time_ratio_to_embree,
-            a.ours.spread().max(a.embree.spread()),
+            a.noise(),
         ),
     ]
 }

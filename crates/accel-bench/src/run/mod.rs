@@ -1062,21 +1062,6 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The noise of a record's ratio: the larger of our and Embree's repeat spreads.
-fn spread(t: &schema::TraceRecord) -> f64 {
-    let ours = schema::Timed {
-        median_seconds: t.median_seconds,
-        min_seconds: t.min_seconds,
-        max_seconds: t.max_seconds,
-    };
-    let theirs = schema::Timed {
-        median_seconds: t.embree_median_seconds,
-        min_seconds: t.embree_min_seconds,
-        max_seconds: t.embree_max_seconds,
-    };
-    ours.spread().max(theirs.spread())
-}
-
 fn print_summary(r: &RunFile) {
     println!(
         "{:<18} {:<8} {:>8} {:<24} {:>9} {:>10} {:>12} {:>7} {:>10} {:>12}",
@@ -1108,7 +1093,7 @@ fn print_summary(r: &RunFile) {
                     b.seconds,
                     t.mrays_per_s,
                     t.time_ratio_to_embree,
-                    100.0 * spread(t),
+                    100.0 * t.noise(),
                     t.all_threads.time_ratio_to_embree,
                     100.0 * worst
                 );

@@ -175,6 +175,13 @@ pub struct ThreadedTrace {
     pub time_ratio_to_embree: f64,
 }
 
+impl ThreadedTrace {
+    /// The noise of the ratio: the larger of our and Embree's repeat spreads.
+    pub fn noise(&self) -> f64 {
+        self.ours.spread().max(self.embree.spread())
+    }
+}
+
 /// Trace measurements of one structure on one ray set.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 pub struct TraceRecord {
@@ -203,6 +210,31 @@ pub struct TraceRecord {
     pub time_ratio_to_embree: f64,
     /// The same with every thread of the pool.
     pub all_threads: ThreadedTrace,
+}
+
+impl TraceRecord {
+    /// Our single-thread times.
+    pub fn ours(&self) -> Timed {
+        Timed {
+            median_seconds: self.median_seconds,
+            min_seconds: self.min_seconds,
+            max_seconds: self.max_seconds,
+        }
+    }
+
+    /// Embree's single-thread times.
+    pub fn embree(&self) -> Timed {
+        Timed {
+            median_seconds: self.embree_median_seconds,
+            min_seconds: self.embree_min_seconds,
+            max_seconds: self.embree_max_seconds,
+        }
+    }
+
+    /// The noise of the single-thread ratio: the larger of our and Embree's repeat spreads.
+    pub fn noise(&self) -> f64 {
+        self.ours().spread().max(self.embree().spread())
+    }
 }
 
 /// Mean and 99th percentile of one counter.
