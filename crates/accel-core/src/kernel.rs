@@ -440,7 +440,7 @@ impl Kernel for Watertight {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn intersect(p: &WtPre, tri: &[Vec3; 3], t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
         let e = wt_edges(p.shear(tri[0]), p.shear(tri[1]), p.shear(tri[2]));
         if wt_rejects(e) {
