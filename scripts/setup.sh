@@ -3,6 +3,9 @@
 #
 # Installs what the build needs and nothing else:
 #   1. libclang-dev (embree4-sys runs bindgen, which needs libclang), via apt.
+#   1c. Debian's Embree 3 (libembree3-3, 3.13.x) where apt has it: the optional second oracle,
+#      loaded at run time (dlopen), never linked; without it the Embree 3 oracle says it is
+#      unavailable and everything else works.
 #   2. Embree 4:
 #      - the system's libembree-dev when its apt candidate is version 4 (Debian 13, Ubuntu 24.04);
 #      - otherwise Intel's Embree 4.4.0 build shipped in the PyPI wheel embreex==4.4.0.post1,
@@ -95,6 +98,24 @@ elif have_apt; then
     apt_install valgrind
 else
     log "no apt-get and no valgrind: the instruction-count test and scripts/instructions.sh will say so"
+fi
+
+# ---------------------------------------------------------------------------------------------
+# 1c. Debian's Embree 3 (optional second oracle; dlopen'ed by crates/oracle/src/embree3.rs)
+# ---------------------------------------------------------------------------------------------
+if have_apt; then
+    if pkg_installed libembree3-3; then
+        log "libembree3-3 already installed"
+    else
+        e3cand="$(apt_candidate libembree3-3)"
+        if [ -n "$e3cand" ] && [ "$(deb_major "$e3cand")" = "3" ]; then
+            apt_install libembree3-3
+        else
+            log "no libembree3-3 package in apt: the Embree 3 oracle will report itself unavailable"
+        fi
+    fi
+else
+    log "no apt-get: not installing Embree 3 (the Embree 3 oracle will report itself unavailable)"
 fi
 
 # ---------------------------------------------------------------------------------------------

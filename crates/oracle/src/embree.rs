@@ -288,7 +288,7 @@ extern "C" {
     );
 }
 
-fn error_name(code: u32) -> String {
+pub(crate) fn error_name(code: u32) -> String {
     match code {
         0 => "RTC_ERROR_NONE".into(),
         1 => "RTC_ERROR_UNKNOWN".into(),
@@ -305,17 +305,17 @@ fn error_name(code: u32) -> String {
 /// State the Embree callbacks write into; boxed so its address is stable for Embree's user
 /// pointer, and owned by the device wrapper so it outlives every scene.
 #[derive(Default)]
-struct CallbackState {
+pub(crate) struct CallbackState {
     /// Bytes currently allocated by Embree for this device (monitor sum; can dip below 0 when
     /// memory allocated before the monitor was installed is freed).
-    memory: AtomicI64,
+    pub(crate) memory: AtomicI64,
     /// Highest value of `memory` since the last reset.
-    peak: AtomicI64,
+    pub(crate) peak: AtomicI64,
     /// Messages from the error callback not yet collected.
-    errors: Mutex<Vec<String>>,
+    pub(crate) errors: Mutex<Vec<String>>,
 }
 
-unsafe extern "C" fn error_callback(user: *mut c_void, code: u32, msg: *const c_char) {
+pub(crate) unsafe extern "C" fn error_callback(user: *mut c_void, code: u32, msg: *const c_char) {
     if user.is_null() {
         return;
     }
@@ -334,7 +334,11 @@ unsafe extern "C" fn error_callback(user: *mut c_void, code: u32, msg: *const c_
     }
 }
 
-unsafe extern "C" fn memory_callback(user: *mut c_void, bytes: isize, _post: bool) -> bool {
+pub(crate) unsafe extern "C" fn memory_callback(
+    user: *mut c_void,
+    bytes: isize,
+    _post: bool,
+) -> bool {
     if !user.is_null() {
         // SAFETY: as for `error_callback`.
         let state = unsafe { &*(user as *const CallbackState) };
@@ -878,7 +882,7 @@ impl EmbreeScene {
 }
 
 /// The Embree single ray for `ray`: mask all ones, flags 0, time 0.
-fn ray1(ray: &Ray, id: u32) -> abi::Ray1 {
+pub(crate) fn ray1(ray: &Ray, id: u32) -> abi::Ray1 {
     abi::Ray1 {
         org_x: ray.org.x,
         org_y: ray.org.y,
@@ -897,7 +901,7 @@ fn ray1(ray: &Ray, id: u32) -> abi::Ray1 {
 
 /// Fill the first `rays.len()` lanes (mask all ones, flags 0, time 0); the other lanes keep
 /// their defaults and must be masked off by the caller.
-fn fill_lanes<const N: usize>(r: &mut abi::RayN<N>, rays: &[Ray]) {
+pub(crate) fn fill_lanes<const N: usize>(r: &mut abi::RayN<N>, rays: &[Ray]) {
     for (i, ray) in rays.iter().enumerate().take(N) {
         r.org_x[i] = ray.org.x;
         r.org_y[i] = ray.org.y;
