@@ -3,6 +3,7 @@
 mod cache;
 mod fuzz;
 mod gate;
+mod references;
 mod report;
 mod results;
 mod run;

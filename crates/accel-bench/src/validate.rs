@@ -1,13 +1,15 @@
-//! `accel-bench validate`: one structure, one ray set, compared ray by ray with Embree.
+//! `accel-bench validate`: one structure, one ray set, compared ray by ray with Embree (4, and
+//! Debian's Embree 3 with `--reference`), on one ISA or several (`--isa a,b,c`: then also each
+//! ISA's answers against the others').
 
-use crate::{results, trace};
+use crate::{references, results, trace};
 use accel_core::exact::ErrorFigures;
 use accel_core::rays::{RayConfig, RayKind, RaySet};
 use accel_core::{AccelSpec, DynAccel, Scene};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use oracle::compare::{Comparison, Tolerance};
-use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene, Quality};
+use oracle::embree::Quality;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -20,7 +22,8 @@ pub struct DeviceArgs {
     /// Threads for tracing (default: all cores; timings are always single-threaded).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Embree ISA to pin (sse2, sse4.2, avx, avx2, avx512).
+    /// Embree ISA to pin (sse2, sse4.2, avx, avx2, avx512); `validate` takes a comma-separated
+    /// list (e.g. `sse4.2,avx2,avx512`) and compares the ISAs' answers too.
     #[arg(long, default_value = "avx2")]
     pub isa: String,
     /// Embree build quality.
@@ -62,6 +65,11 @@ pub struct ValidateArgs {
     /// structure and of Embree (fast and robust) against it.
     #[arg(long)]
     pub exact: bool,
+    /// Embree references: `embree` (Embree 4), `embree3` (Debian's Embree 3; an error when it is
+    /// unavailable), `all` (every available one: an unavailable Embree 3 is skipped with a note),
+    /// or a comma-separated list.
+    #[arg(long, default_value = "embree")]
+    pub reference: String,
     /// Exit with code 3 when the agree+tie fraction against any Embree reference is below this.
     #[arg(long, value_name = "FRACTION")]
     pub min_agree: Option<f64>,
@@ -189,8 +197,17 @@ struct ValidateReport {
     /// `kdtree:exact=false`, built to measure the price of exactness).
     exact_contract: bool,
     tolerance: Tolerance,
+    /// The first Embree device (Embree 4 at the first ISA when Embree 4 is a reference).
     embree: results::EmbreeInfo,
+    /// Every Embree device traced (version and ISA each), in the order of `comparisons`.
+    embree_devices: Vec<results::EmbreeInfo>,
     comparisons: Vec<Comparison>,
+    /// With several ISAs: each Embree mode's answers on one ISA against another's.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    cross_isa: Vec<references::AnswerPair>,
+    /// With both Embrees: Embree 4's answers against Embree 3's, same mode and ISA.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    cross_version: Vec<references::AnswerPair>,
     /// With `--exact`: the error figures of the structure and of each Embree mode against exact.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     errors_vs_exact: Vec<ExactErrors>,
@@ -221,6 +238,15 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
     }
     accel_core::spec::find_structure(&spec.name)?;
     let quality = parse_quality(&a.device.quality)?;
+    let choice = references::parse_reference(&a.reference)?;
+    let isas = references::parse_isas(&a.device.isa)?;
+    let lib3 = references::embree3_library(&choice)?;
+    if !choice.embree4 && lib3.is_none() {
+        bail!(
+            "no Embree reference left to compare with (--reference {})",
+            a.reference
+        );
+    }
     let (scene, ray_cfg) = load_scene(dir, &a.scene)?;
     let tol = tolerance(&scene, a.tol_rel, a.tol_abs)?;
     eprintln!(
@@ -249,20 +275,57 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
     let rays =
         accel_core::rays::generate_with(kind, &scene, a.count as usize, a.seed, gen, &ray_cfg)?;
 
-    let cfg = EmbreeConfig {
-        isa: a.device.isa.clone(),
-        threads: 1,
-        quality,
-        robust: false,
-    };
-    let device = Arc::new(EmbreeDevice::new(&cfg)?);
+    let devices = references::devices(&choice, lib3.as_ref(), &isas, quality)?;
+    let several = isas.len() > 1;
     let ours = trace::answers(accel.as_ref(), &rays, &a.accel);
-    let mut refs: Vec<(&str, trace::Answers)> = Vec::new();
-    for robust in [false, true] {
-        let es = EmbreeScene::build(&device, &scene, quality, robust)?;
-        let name = if robust { "embree-robust" } else { "embree" };
-        refs.push((name, trace::answers(&es, &rays, name)));
+    // (name, mode, isa, answers) per device and mode.
+    let mut traced: Vec<(String, String, String, trace::Answers)> = Vec::new();
+    for dev in &devices {
+        let info = dev.info(&a.device.quality);
+        for robust in [false, true] {
+            let es = dev.build(&scene, quality, robust)?;
+            let mode = references::reference_name(dev.family(), robust, &info.isa, false);
+            let name = references::reference_name(dev.family(), robust, &info.isa, several);
+            let ans = trace::answers(es.as_dyn(), &rays, &name);
+            traced.push((name, mode, info.isa.clone(), ans));
+        }
     }
+    let mut cross_isa = Vec::new();
+    for (i, (_, mode_a, isa_a, ans_a)) in traced.iter().enumerate() {
+        for (_, mode_b, isa_b, ans_b) in &traced[i + 1..] {
+            if mode_a == mode_b && isa_a != isa_b {
+                cross_isa.push(references::pair(
+                    (mode_a, isa_a, ans_a),
+                    (mode_b, isa_b, ans_b),
+                    &scene,
+                    &rays,
+                    &tol,
+                ));
+            }
+        }
+    }
+    // Embree 4 against Embree 3, mode by mode on each ISA.
+    let mut cross_version = Vec::new();
+    for (i, (_, mode_a, isa_a, ans_a)) in traced.iter().enumerate() {
+        for (_, mode_b, isa_b, ans_b) in &traced[i + 1..] {
+            if isa_a == isa_b
+                && mode_b.replacen("embree3", "embree", 1) == *mode_a
+                && mode_a != mode_b
+            {
+                cross_version.push(references::pair(
+                    (mode_a, isa_a, ans_a),
+                    (mode_b, isa_b, ans_b),
+                    &scene,
+                    &rays,
+                    &tol,
+                ));
+            }
+        }
+    }
+    let mut refs: Vec<(String, trace::Answers)> = traced
+        .into_iter()
+        .map(|(name, _, _, ans)| (name, ans))
+        .collect();
     let mut errors = Vec::new();
     if a.exact {
         let t0 = Instant::now();
@@ -283,7 +346,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
                 figures: trace::errors(&scene, &rays, theirs, &exact),
             });
         }
-        refs.push(("exact", exact));
+        refs.push(("exact".to_string(), exact));
     }
     let comparisons: Vec<Comparison> = refs
         .iter()
@@ -291,6 +354,17 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         .collect();
 
     print_table(&a.accel, &scene, &rays, &comparisons);
+    if !cross_isa.is_empty() {
+        println!();
+        print_pairs("Embree's own answers across ISAs", &cross_isa);
+    }
+    if !cross_version.is_empty() {
+        println!();
+        print_pairs(
+            "Embree 4 against Embree 3 (same mode, same ISA)",
+            &cross_version,
+        );
+    }
     let lazy = accel.lazy_stats();
     if let Some(l) = &lazy {
         let cap = accel.params()["max_bytes"]
@@ -328,13 +402,11 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         accel_params: accel.params(),
         exact_contract: accel.exact_contract(),
         tolerance: tol,
-        embree: results::EmbreeInfo {
-            version: device.version_string(),
-            isa: device.isa().to_string(),
-            threads: cfg.threads,
-            quality: a.device.quality.clone(),
-        },
+        embree: devices[0].info(&a.device.quality),
+        embree_devices: devices.iter().map(|d| d.info(&a.device.quality)).collect(),
         comparisons,
+        cross_isa,
+        cross_version,
         errors_vs_exact: errors,
         lazy,
     };
@@ -354,6 +426,27 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Print how often two tracers' answers differ (bit for bit, and beyond the tolerance).
+pub fn print_pairs(title: &str, pairs: &[references::AnswerPair]) {
+    println!("{title}");
+    println!(
+        "{:<22} {:<22} {:>9} {:>15} {:>10} {:>17} {:>8}",
+        "answers", "against", "rays", "bitwise_differ", "bitwise", "beyond_tolerance", "max_ulp"
+    );
+    for p in pairs {
+        println!(
+            "{:<22} {:<22} {:>9} {:>15} {:>9.4}% {:>17} {:>8}",
+            format!("{}@{}", p.a_mode, p.a_isa),
+            format!("{}@{}", p.b_mode, p.b_isa),
+            p.rays,
+            p.bitwise_differ,
+            100.0 * p.bitwise_differ as f64 / p.rays.max(1) as f64,
+            p.beyond_tolerance,
+            p.comparison.max_ulp
+        );
+    }
 }
 
 fn structure_names() -> String {
@@ -376,8 +469,14 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
         if rays.any_hit { "any" } else { "closest" },
         rays.seed
     );
+    let w = cs
+        .iter()
+        .map(|c| c.reference.len())
+        .max()
+        .unwrap_or(0)
+        .max(14);
     println!(
-        "{:<14} {:>9} {:>7} {:>10} {:>10} {:>9} {:>8} {:>8} {:>10}",
+        "{:<w$} {:>9} {:>7} {:>10} {:>10} {:>9} {:>8} {:>8} {:>10}",
         "reference",
         "agree",
         "tie",
@@ -391,7 +490,7 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
     for c in cs {
         let v = &c.verdicts;
         println!(
-            "{:<14} {:>9} {:>7} {:>10} {:>10} {:>9} {:>8} {:>8} {:>9.4}%",
+            "{:<w$} {:>9} {:>7} {:>10} {:>10} {:>9} {:>8} {:>8} {:>9.4}%",
             c.reference,
             v.agree,
             v.tie,
@@ -404,7 +503,7 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
         );
         if !c.tags.is_empty() {
             let t: Vec<String> = c.tags.iter().map(|(k, n)| format!("{k}={n}")).collect();
-            println!("{:<14} disagreements by tag: {}", "", t.join(", "));
+            println!("{:<w$} disagreements by tag: {}", "", t.join(", "));
         }
     }
 }

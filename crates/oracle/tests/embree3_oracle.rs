@@ -143,6 +143,39 @@ fn both_embrees_in_one_process_each_with_its_own_version() {
             assert_eq!(s4.params()["version"], v4.to_string());
         }
     }
+    // Each library's memory monitor sees its own builds only: an Embree 3 build that called
+    // into Embree 4 (or the reverse) would show on the other device.
+    let grid = {
+        let n = 32u32;
+        let p: Vec<Vec3> = (0..=n)
+            .flat_map(|j| (0..=n).map(move |i| Vec3::new(i as f32, j as f32, 0.0)))
+            .collect();
+        let t: Vec<[u32; 3]> = (0..n)
+            .flat_map(|j| {
+                (0..n).flat_map(move |i| {
+                    let a = j * (n + 1) + i;
+                    [[a, a + 1, a + n + 2], [a, a + n + 2, a + n + 1]]
+                })
+            })
+            .collect();
+        Scene::new("grid", p, t).unwrap()
+    };
+    let (m3, m4) = (d3.memory_bytes(), d4.memory_bytes());
+    let s3 = Embree3Scene::build(&d3, &grid, Quality::Medium, false).unwrap();
+    assert!(s3.build_bytes() > 0 && d3.memory_bytes() > m3);
+    assert_eq!(
+        d4.memory_bytes(),
+        m4,
+        "an Embree 3 build allocated on the Embree 4 device"
+    );
+    let s4 = EmbreeScene::build(&d4, &grid, Quality::Medium, false).unwrap();
+    assert!(s4.build_bytes() > 0 && d4.memory_bytes() > m4);
+    assert_eq!(
+        d3.memory_bytes(),
+        m3 + s3.build_bytes(),
+        "an Embree 4 build allocated on Embree 3's"
+    );
+    drop((s3, s4));
     // The version still reads back per library after both have built scenes.
     assert_eq!(d3.version(), v3);
     assert_eq!(
