@@ -106,6 +106,8 @@ impl Palette {
             "embree-robust" => RGBColor(105, 105, 105),
             "embree:quality=low" => RGBColor(150, 150, 150),
             "embree:quality=medium" => RGBColor(195, 195, 195),
+            "embree3" => RGBColor(120, 70, 30),
+            "embree3-robust" => RGBColor(180, 130, 90),
             EMBREE_PACKETS => RGBColor(70, 90, 130),
             t if is_embree(t) => RGBColor(125, 125, 125),
             t => {
@@ -139,6 +141,8 @@ impl Palette {
                         "embree-robust",
                         "embree:quality=low",
                         "embree:quality=medium",
+                        "embree3",
+                        "embree3-robust",
                         EMBREE_PACKETS,
                     ];
                     (

@@ -16,6 +16,7 @@ pub mod plan;
 pub mod schema;
 
 use crate::cache::{self, RefCache};
+use crate::references::AnyDevice;
 use crate::results;
 use crate::trace::{answers, compare, errors, Answers};
 use crate::validate::{
@@ -30,6 +31,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use measure::{counted, measure, run_once, run_par, time_stats};
 use oracle::compare::Tolerance;
 use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene};
+use oracle::embree3::Embree3Device;
 use plan::{Plan, SceneEntry};
 use schema::{
     AccelRecord, BudgetSkip, BuildRecord, EmbreeRecord, Heatmap, RaysRecord, Record, RunFile,
@@ -88,6 +90,11 @@ pub struct RunArgs {
     /// Threads and the Embree device.
     #[command(flatten)]
     pub device: DeviceArgs,
+    /// Embree references recorded as rows: `embree` (Embree 4, always there: the denominator),
+    /// `embree3` (adds Debian's Embree 3 rows `embree3`, `embree3-robust`; an error when it is
+    /// unavailable), `all` (adds them when Embree 3 is available, a note otherwise).
+    #[arg(long, default_value = "embree")]
+    pub reference: String,
     /// Relative tolerance on t for the comparisons (default 1e-4).
     #[arg(long)]
     pub tol_rel: Option<f32>,
@@ -188,6 +195,14 @@ pub fn plan_of(dir: &Path, a: &RunArgs) -> Result<Plan> {
     if !a.embree_modes.is_empty() {
         p.embree_modes = a.embree_modes.clone();
     }
+    let choice = crate::references::parse_reference(&a.reference)?;
+    if crate::references::embree3_library(&choice)?.is_some() {
+        for m in ["embree3", "embree3-robust"] {
+            if !p.embree_modes.iter().any(|x| x == m) {
+                p.embree_modes.push(m.to_string());
+            }
+        }
+    }
     if !a.count.is_empty() {
         p.counts = Vec::new();
         for &c in &a.count {
@@ -274,6 +289,8 @@ struct Shared {
     one: Arc<EmbreeDevice>,
     /// Every thread of the pool: Embree's all-threads build time.
     all: Arc<EmbreeDevice>,
+    /// Debian's Embree 3, one thread and every thread, when its modes are in the plan.
+    embree3: Option<(AnyDevice, AnyDevice)>,
     /// Reference answers on disk (Embree fast and robust, brute force, exact).
     cache: RefCache,
 }
@@ -786,21 +803,30 @@ fn embree_unit(
     let (quality_name, robust) = plan::embree_mode(&unit.member, &plan.quality)?;
     let quality = parse_quality(&quality_name)?;
     let scene = ctx.scene.clone();
+    let (one, all) = if plan::is_embree3(&unit.member) {
+        dev.embree3
+            .clone()
+            .with_context(|| format!("Embree mode {} needs Debian's Embree 3", unit.member))?
+    } else {
+        (
+            AnyDevice::V4(dev.one.clone()),
+            AnyDevice::V4(dev.all.clone()),
+        )
+    };
     // A fresh one-thread device per unit: Embree's memory monitor counts what the device's
     // allocator takes, which depends on what the device built before; a fresh device makes the
     // bytes a function of the scene and mode alone, the same in every shard.
-    let fresh = Arc::new(EmbreeDevice::new(dev.one.config())?);
+    let fresh = one.with_threads(1)?;
     let t = Instant::now();
-    let es = EmbreeScene::build(&fresh, &scene, quality, robust)?;
+    let es = fresh.build(&scene, quality, robust)?;
     let build = BuildRecord {
         seconds: t.elapsed().as_secs_f64(),
-        stats: DynAccel::stats(&es),
+        stats: es.as_dyn().stats(),
     };
     let t = Instant::now();
-    drop(std::hint::black_box(EmbreeScene::build(
-        &dev.all, &scene, quality, robust,
-    )?));
+    drop(std::hint::black_box(all.build(&scene, quality, robust)?));
     let build_all = t.elapsed().as_secs_f64();
+    let es_dyn = es.as_dyn();
     let mut out = Vec::new();
     for kind_name in &plan.scenes[ctx.index].rays {
         let kind: RayKind = kind_name.parse()?;
@@ -809,7 +835,7 @@ fn embree_unit(
             let rays = &ctx.sets[si].rays;
             let n = rays.rays.len();
             let single = time_stats(plan.repeats, || {
-                std::hint::black_box(run_once(&es, rays));
+                std::hint::black_box(run_once(es_dyn, rays));
             });
             let mut packet_err = None;
             let packet8 = time_stats(plan.repeats, || {
@@ -827,13 +853,13 @@ fn embree_unit(
             if let Some(e) = packet_err {
                 bail!("Embree packets on {}: {e}", scene.name());
             }
-            let all = time_stats(plan.repeats, || {
-                std::hint::black_box(run_par(&es, rays));
+            let all_t = time_stats(plan.repeats, || {
+                std::hint::black_box(run_par(es_dyn, rays));
             });
             let (agreement, errs) = match &ctx.exact {
                 Some(x) => {
                     let exact = answers(x, rays, "exact");
-                    let ours = answers(&es, rays, &unit.member);
+                    let ours = answers(es_dyn, rays, &unit.member);
                     (
                         vec![compare("exact", &scene, rays, &ours, &exact, &ctx.tol)],
                         Some(errors(&scene, rays, &ours, &exact)),
@@ -852,13 +878,13 @@ fn embree_unit(
                 robust,
                 build: build.clone(),
                 build_seconds_all_threads: build_all,
-                build_threads: dev.all.threads(),
+                build_threads: all.threads(),
                 median_seconds: single.median_seconds,
                 min_seconds: single.min_seconds,
                 max_seconds: single.max_seconds,
                 mrays_per_s: n as f64 / single.median_seconds / 1e6,
                 packet8,
-                all_threads: all,
+                all_threads: all_t,
                 threads: rayon::current_num_threads() as u32,
                 agreement,
                 errors: errs,
@@ -868,7 +894,7 @@ fn embree_unit(
     }
     let image = if unit.member == "embree-robust" && ctx.wants_heatmap(plan) {
         let rays = ctx.heat_rays(plan)?;
-        let Answers::Closest(hits) = answers(&es, rays, "image") else {
+        let Answers::Closest(hits) = answers(es_dyn, rays, "image") else {
             unreachable!("primary rays are closest-hit queries")
         };
         let shade = hits
@@ -949,6 +975,22 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             quality: parse_quality(&plan.quality)?,
             robust: false,
         })?),
+        embree3: if plan.embree_modes.iter().any(|m| plan::is_embree3(m)) {
+            let cfg = |threads| EmbreeConfig {
+                isa: plan.isa.clone(),
+                threads,
+                quality: parse_quality(&plan.quality).unwrap_or_default(),
+                robust: false,
+            };
+            Some((
+                AnyDevice::V3(Arc::new(Embree3Device::new(&cfg(1))?)),
+                AnyDevice::V3(Arc::new(Embree3Device::new(&cfg(
+                    rayon::current_num_threads() as u32,
+                ))?)),
+            ))
+        } else {
+            None
+        },
         cache: if a.no_cache {
             RefCache::disabled()
         } else {
@@ -968,6 +1010,7 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
             threads: 1,
             quality: plan.quality.clone(),
         },
+        embree3: dev.embree3.as_ref().map(|(one, _)| one.info(&plan.quality)),
         config,
         matrix: units.clone(),
         done_units: Vec::new(),

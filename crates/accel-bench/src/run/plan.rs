@@ -226,19 +226,25 @@ pub fn default_embree_modes(quality: &str) -> Vec<String> {
     v
 }
 
-/// Parse an Embree mode into (quality, robust), with `quality` the configured one.
+/// Parse an Embree mode into (quality, robust), with `quality` the configured one; `embree3` and
+/// `embree3-robust` are Debian's Embree 3 (see [`is_embree3`]).
 pub fn embree_mode(mode: &str, quality: &str) -> Result<(String, bool)> {
     match mode {
-        "embree" => Ok((quality.to_string(), false)),
-        "embree-robust" => Ok((quality.to_string(), true)),
+        "embree" | "embree3" => Ok((quality.to_string(), false)),
+        "embree-robust" | "embree3-robust" => Ok((quality.to_string(), true)),
         m => match m.strip_prefix("embree:quality=") {
             Some(q @ ("low" | "medium" | "high")) => Ok((q.to_string(), false)),
             _ => bail!(
                 "unknown Embree mode {m:?}; modes: embree, embree-robust, \
-                 embree:quality=low|medium|high"
+                 embree:quality=low|medium|high, embree3, embree3-robust"
             ),
         },
     }
+}
+
+/// Whether an Embree mode is one of Debian's Embree 3 (`embree3`, `embree3-robust`).
+pub fn is_embree3(mode: &str) -> bool {
+    mode == "embree3" || mode == "embree3-robust"
 }
 
 /// The scaling series: tessellated spheres and a teapot in a stadium at 1024·4^k triangles up to
@@ -475,6 +481,15 @@ mod tests {
             ("medium".into(), false)
         );
         assert!(embree_mode("embree:quality=ultra", "high").is_err());
+        assert_eq!(
+            embree_mode("embree3", "high").unwrap(),
+            ("high".into(), false)
+        );
+        assert_eq!(
+            embree_mode("embree3-robust", "low").unwrap(),
+            ("low".into(), true)
+        );
+        assert!(is_embree3("embree3-robust") && !is_embree3("embree-robust"));
     }
 
     #[test]

@@ -33,6 +33,10 @@ pub struct RunFile {
     pub machine: Machine,
     /// The Embree library and the denominator's configuration.
     pub embree: EmbreeInfo,
+    /// Debian's Embree 3 when its modes (`embree3`, `embree3-robust`) were recorded
+    /// (`run --reference embree3|all`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub embree3: Option<EmbreeInfo>,
     /// Everything that fixes the records (matrix inputs, counts, seed, repeats, budgets, ...).
     pub config: serde_json::Value,
     /// Every unit of the matrix, in run order (also the units of other shards).
@@ -381,7 +385,8 @@ pub struct EmbreeRecord {
     /// Rays in the ray set.
     pub count: usize,
     /// `embree` (the denominator: fast at the configured quality), `embree-robust` (robust at the
-    /// configured quality) or `embree:quality=low|medium|high` (fast at another quality).
+    /// configured quality), `embree:quality=low|medium|high` (fast at another quality), or
+    /// Debian's Embree 3 fast and robust at the configured quality: `embree3`, `embree3-robust`.
     pub mode: String,
     /// Build quality.
     pub quality: String,
