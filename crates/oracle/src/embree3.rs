@@ -289,6 +289,66 @@ impl Embree3Lib {
     }
 }
 
+/// `Dl_info` of glibc's `dladdr`.
+#[repr(C)]
+struct DlInfo {
+    fname: *const c_char,
+    fbase: *mut c_void,
+    sname: *const c_char,
+    saddr: *mut c_void,
+}
+
+extern "C" {
+    fn dladdr(addr: *const c_void, info: *mut DlInfo) -> c_int;
+}
+
+/// The file of the loaded object that contains code address `addr` (`dladdr`), if any: shows
+/// which library a function pointer really belongs to.
+pub fn defining_file(addr: *const c_void) -> Option<String> {
+    let mut info = DlInfo {
+        fname: std::ptr::null(),
+        fbase: std::ptr::null_mut(),
+        sname: std::ptr::null(),
+        saddr: std::ptr::null_mut(),
+    };
+    // SAFETY: dladdr only reads the loader's tables and writes `info`.
+    let ok = unsafe { dladdr(addr, &mut info) };
+    if ok == 0 || info.fname.is_null() {
+        return None;
+    }
+    // SAFETY: on success `fname` is a NUL-terminated path owned by the loader.
+    Some(
+        unsafe { std::ffi::CStr::from_ptr(info.fname) }
+            .to_string_lossy()
+            .into_owned(),
+    )
+}
+
+impl Embree3Lib {
+    /// The files defining the entry points the oracle calls (`rtcNewDevice`, `rtcCommitScene`,
+    /// `rtcIntersect1`, `rtcOccluded1`, `rtcIntersect8`), by `dladdr` on the resolved pointers:
+    /// all Embree 3's, never the linked Embree 4's.
+    pub fn entry_point_files(&self) -> Vec<(&'static str, Option<String>)> {
+        let a = &self.api;
+        vec![
+            ("rtcNewDevice", defining_file(a.new_device as *const c_void)),
+            (
+                "rtcCommitScene",
+                defining_file(a.commit_scene as *const c_void),
+            ),
+            (
+                "rtcIntersect1",
+                defining_file(a.intersect1 as *const c_void),
+            ),
+            ("rtcOccluded1", defining_file(a.occluded1 as *const c_void)),
+            (
+                "rtcIntersect8",
+                defining_file(a.intersect8 as *const c_void),
+            ),
+        ]
+    }
+}
+
 /// `Ok` when the system's Embree 3 loads, otherwise the reason (for "unavailable: …" notes).
 pub fn availability() -> Result<Arc<Embree3Lib>, String> {
     Embree3Lib::system().map_err(|e| match e {

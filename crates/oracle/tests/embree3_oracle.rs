@@ -18,6 +18,7 @@ use oracle::embree3::abi::{
     GUARD_1, GUARD_N, INVALID_ID,
 };
 use oracle::embree3::{Embree3Device, Embree3Error, Embree3Lib, Embree3Scene};
+use std::os::raw::c_void;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -176,6 +177,21 @@ fn both_embrees_in_one_process_each_with_its_own_version() {
         "an Embree 4 build allocated on Embree 3's"
     );
     drop((s3, s4));
+    // The resolved entry points live in libembree3; the linked ones in libembree4.
+    let lib = Embree3Lib::system().unwrap();
+    for (name, file) in lib.entry_point_files() {
+        let file = file.unwrap_or_else(|| panic!("{name}: dladdr found no object"));
+        assert!(
+            file.contains("libembree3") && !file.contains("libembree4"),
+            "{name} resolved to {file}"
+        );
+    }
+    let linked = oracle::embree3::defining_file(embree4_sys::rtcIntersect1 as *const c_void)
+        .expect("dladdr of the linked rtcIntersect1");
+    assert!(
+        linked.contains("libembree4"),
+        "linked rtcIntersect1 is in {linked}"
+    );
     // The version still reads back per library after both have built scenes.
     assert_eq!(d3.version(), v3);
     assert_eq!(
