@@ -302,9 +302,9 @@ extern "C" {
     fn dladdr(addr: *const c_void, info: *mut DlInfo) -> c_int;
 }
 
-/// The file of the loaded object that contains code address `addr` (`dladdr`), if any: shows
+/// The file of the loaded object that contains the code address `addr` (`dladdr`), if any: shows
 /// which library a function pointer really belongs to.
-pub fn defining_file(addr: *const c_void) -> Option<String> {
+pub fn defining_file(addr: usize) -> Option<String> {
     let mut info = DlInfo {
         fname: std::ptr::null(),
         fbase: std::ptr::null_mut(),
@@ -312,7 +312,7 @@ pub fn defining_file(addr: *const c_void) -> Option<String> {
         saddr: std::ptr::null_mut(),
     };
     // SAFETY: dladdr only reads the loader's tables and writes `info`.
-    let ok = unsafe { dladdr(addr, &mut info) };
+    let ok = unsafe { dladdr(addr as *const c_void, &mut info) };
     if ok == 0 || info.fname.is_null() {
         return None;
     }
@@ -331,20 +331,11 @@ impl Embree3Lib {
     pub fn entry_point_files(&self) -> Vec<(&'static str, Option<String>)> {
         let a = &self.api;
         vec![
-            ("rtcNewDevice", defining_file(a.new_device as *const c_void)),
-            (
-                "rtcCommitScene",
-                defining_file(a.commit_scene as *const c_void),
-            ),
-            (
-                "rtcIntersect1",
-                defining_file(a.intersect1 as *const c_void),
-            ),
-            ("rtcOccluded1", defining_file(a.occluded1 as *const c_void)),
-            (
-                "rtcIntersect8",
-                defining_file(a.intersect8 as *const c_void),
-            ),
+            ("rtcNewDevice", defining_file(a.new_device as usize)),
+            ("rtcCommitScene", defining_file(a.commit_scene as usize)),
+            ("rtcIntersect1", defining_file(a.intersect1 as usize)),
+            ("rtcOccluded1", defining_file(a.occluded1 as usize)),
+            ("rtcIntersect8", defining_file(a.intersect8 as usize)),
         ]
     }
 }

@@ -18,7 +18,6 @@ use oracle::embree3::abi::{
     GUARD_1, GUARD_N, INVALID_ID,
 };
 use oracle::embree3::{Embree3Device, Embree3Error, Embree3Lib, Embree3Scene};
-use std::os::raw::c_void;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -186,7 +185,7 @@ fn both_embrees_in_one_process_each_with_its_own_version() {
             "{name} resolved to {file}"
         );
     }
-    let linked = oracle::embree3::defining_file(embree4_sys::rtcIntersect1 as *const c_void)
+    let linked = oracle::embree3::defining_file(embree4_sys::rtcIntersect1 as *const () as usize)
         .expect("dladdr of the linked rtcIntersect1");
     assert!(
         linked.contains("libembree4"),
