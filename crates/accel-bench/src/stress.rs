@@ -270,7 +270,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
         None
     } else {
         Some(Arc::new(EmbreeDevice::new(&EmbreeConfig {
-            isa: a.device.isa.clone(),
+            isa: crate::validate::single_isa(&a.device.isa)?,
             threads: 1,
             quality,
             robust: false,

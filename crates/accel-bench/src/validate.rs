@@ -75,6 +75,15 @@ pub struct ValidateArgs {
     pub min_agree: Option<f64>,
 }
 
+/// `--isa` for the commands that pin one ISA (`run`, `stress`): a list is refused with a pointer
+/// to `validate`, which compares several.
+pub fn single_isa(isa: &str) -> Result<String> {
+    if isa.contains(',') {
+        bail!("--isa {isa:?}: this command pins one ISA; `validate --isa {isa}` compares several");
+    }
+    Ok(isa.to_string())
+}
+
 /// Parse an Embree build quality name.
 pub fn parse_quality(s: &str) -> Result<Quality> {
     Ok(match s {

@@ -241,7 +241,7 @@ pub fn plan_of(dir: &Path, a: &RunArgs) -> Result<Plan> {
         }
     }
     p.trace_budget = a.trace_budget;
-    p.isa = a.device.isa.clone();
+    p.isa = crate::validate::single_isa(&a.device.isa)?;
     p.threads = a.device.threads;
     p.check()?;
     Ok(p)
