@@ -500,6 +500,9 @@ fn check(d3: &Embree3Device, scene: Scene, count: usize, fast: bool) -> Vec<(Str
             Embree3Scene::build(d3, &scene, Quality::High, false).unwrap(),
         ));
     }
+    // Secondary rays start at primary hits found by the kd-tree (brute force as the generator
+    // takes minutes on the sparse slivers, where most candidate primary rays miss).
+    let gen = accel_core::spec::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
     let mut out = Vec::new();
     for kind in [
         RayKind::Primary,
@@ -507,7 +510,7 @@ fn check(d3: &Embree3Device, scene: Scene, count: usize, fast: bool) -> Vec<(Str
         RayKind::Diffuse,
         RayKind::Random,
     ] {
-        let rays = generate(kind, &scene, count, 7, &wt)
+        let rays = generate(kind, &scene, count, 7, gen.as_ref())
             .unwrap_or_else(|e| panic!("{}: {kind:?}: {e}", scene.name()));
         for (ename, e) in &refs {
             let c = if rays.any_hit {
