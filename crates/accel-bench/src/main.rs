@@ -1,14 +1,6 @@
 //! `accel-bench`: validate ray-tracing acceleration structures against Embree 4 and benchmark them.
 
-mod cache;
-mod fuzz;
-mod gate;
-mod report;
-mod results;
-mod run;
-mod stress;
-mod trace;
-mod validate;
+use accel_bench::{fuzz, gate, report, run, stress, validate};
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -119,8 +111,13 @@ fn list_scenes(dir: &std::path::Path) -> Result<()> {
 
 fn list_structures() {
     println!("structures (spec: NAME[:key=value,...]):");
-    for s in accel_core::spec::structures() {
-        println!("  {:<12} {}", s.name, s.about);
+    for s in accel_bench::specs::structures() {
+        let peer = if accel_bench::specs::is_peer(s.name) {
+            " [peer: exact_contract false, compared by tolerance]"
+        } else {
+            ""
+        };
+        println!("  {:<12} {}{peer}", s.name, s.about);
         for (k, d) in s.keys {
             println!("      {k:<16} {d}");
         }

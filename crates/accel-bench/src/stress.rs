@@ -52,7 +52,7 @@ pub struct StressArgs {
 /// The default tracers: each structure with a `kernel` key once per kernel, the others as they are.
 pub fn default_accels() -> Vec<String> {
     let mut out = Vec::new();
-    for s in accel_core::spec::structures() {
+    for s in crate::specs::structures() {
         if s.keys.iter().any(|(k, _)| *k == "kernel") {
             out.extend(KernelKind::ALL.map(|k| format!("{}:kernel={}", s.name, k.name())));
         } else {
@@ -206,7 +206,7 @@ fn mismatches(rays: &[Ray], a: &Answers, b: &Answers) -> (u64, Option<String>) {
 
 /// The kernel a structure spec selects, when the structure has a `kernel` key.
 fn kernel_of(spec: &AccelSpec) -> Result<Option<KernelKind>> {
-    let info = accel_core::spec::find_structure(&spec.name)?;
+    let info = crate::specs::find(&spec.name)?;
     if !info.keys.iter().any(|(k, _)| *k == "kernel") {
         return Ok(None);
     }
@@ -347,7 +347,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                 trace_seconds: 0.0,
             };
             let t = Instant::now();
-            match accel_core::spec::build_spec(spec, scene.clone()) {
+            match crate::specs::build(spec, scene.clone()) {
                 Err(SpecError::Build {
                     error: BuildError::NotApplicable(why),
                     ..
@@ -375,7 +375,7 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
                             if !brute.contains_key(k.name()) {
                                 let bf: AccelSpec =
                                     format!("bruteforce:kernel={}", k.name()).parse()?;
-                                let b = accel_core::spec::build_spec(&bf, scene.clone())?;
+                                let b = crate::specs::build(&bf, scene.clone())?;
                                 brute.insert(k.name(), trace(b.as_ref(), case));
                             }
                             let (n, first) = mismatches(&case.rays, &ours, &brute[k.name()]);

@@ -115,10 +115,10 @@ pub const GENERATOR_SPEC: &str = "kdtree";
 pub fn ray_generator(scene: &Arc<Scene>) -> Result<(String, Box<dyn DynAccel>)> {
     for name in [GENERATOR_SPEC, "bruteforce"] {
         let spec: AccelSpec = name.parse()?;
-        if accel_core::spec::find_structure(name).is_err() {
+        if crate::specs::find(name).is_err() {
             continue;
         }
-        match accel_core::spec::build_spec(&spec, scene.clone()) {
+        match crate::specs::build(&spec, scene.clone()) {
             Ok(g) => return Ok((name.to_string(), g)),
             Err(e) if name != "bruteforce" => {
                 eprintln!("note: ray generator {name} unavailable ({e}); using brute force")
@@ -166,36 +166,61 @@ impl SceneInfo {
     }
 }
 
-#[derive(Serialize)]
-struct RaysInfo {
-    kind: String,
-    count: usize,
-    seed: u64,
-    query: &'static str,
-    generator: String,
+/// The ray set of a validation, as written into results files.
+#[derive(Serialize, Clone, Debug)]
+pub struct RaysInfo {
+    /// Ray kind (`primary`, `shadow`, `diffuse`, `random`).
+    pub kind: String,
+    /// Rays traced.
+    pub count: usize,
+    /// Seed of the ray set.
+    pub seed: u64,
+    /// `closest` or `any`.
+    pub query: &'static str,
+    /// The structure that found the primary hits secondary rays start from.
+    pub generator: String,
 }
 
-#[derive(Serialize)]
-struct ValidateReport {
-    schema_version: u32,
-    kind: &'static str,
-    machine: results::Machine,
-    scene: SceneInfo,
-    rays: RaysInfo,
-    accel: String,
-    accel_spec: String,
-    accel_params: serde_json::Value,
+/// The results document of `validate` (`--json`), also what [`crate::api::validate`] returns.
+#[derive(Serialize, Clone)]
+pub struct ValidateReport {
+    /// [`results::SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// `"validate"`.
+    pub kind: &'static str,
+    /// Machine.
+    pub machine: results::Machine,
+    /// Scene identity.
+    pub scene: SceneInfo,
+    /// Ray set.
+    pub rays: RaysInfo,
+    /// Structure name.
+    pub accel: String,
+    /// Structure spec as given.
+    pub accel_spec: String,
+    /// Structure parameters as it reports them.
+    pub accel_params: serde_json::Value,
     /// Whether the structure promises brute force's answers bit for bit (`false` for
-    /// `kdtree:exact=false`, built to measure the price of exactness).
-    exact_contract: bool,
-    tolerance: Tolerance,
-    embree: results::EmbreeInfo,
-    comparisons: Vec<Comparison>,
+    /// `kdtree:exact=false`, built to measure the price of exactness, and for every peer).
+    pub exact_contract: bool,
+    /// The structure's stated limitation ([`accel_core::Accel::caveat`]), printed next to it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub caveat: Option<String>,
+    /// Tolerance of the closest-hit comparisons.
+    pub tolerance: Tolerance,
+    /// The Embree device.
+    pub embree: results::EmbreeInfo,
+    /// One comparison per reference (Embree fast, Embree robust, optionally brute force and exact).
+    pub comparisons: Vec<Comparison>,
     /// With `--exact`: the error figures of the structure and of each Embree mode against exact.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    errors_vs_exact: Vec<ExactErrors>,
+    pub errors_vs_exact: Vec<ExactErrors>,
     /// For a lazily built structure (`ray5d`), the work done by the end of the comparison passes.
-    lazy: Option<accel_core::LazyStats>,
+    pub lazy: Option<accel_core::LazyStats>,
+    /// The structure panicked while tracing: the message (`comparisons` is then empty). A panic
+    /// is a finding about the structure, recorded rather than ending the harness.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
 }
 
 /// One tracer's error figures against the exact reference.
@@ -205,6 +230,201 @@ pub struct ExactErrors {
     pub tracer: String,
     /// Its figures.
     pub figures: ErrorFigures,
+}
+
+/// What [`check`] compares a built structure with.
+#[derive(Clone, Debug)]
+pub struct CheckOptions {
+    /// Relative tolerance on t.
+    pub tol_rel: f32,
+    /// Absolute tolerance on t (`None`: 1e-6 × scene diagonal).
+    pub tol_abs: Option<f32>,
+    /// Embree ISA to pin.
+    pub isa: String,
+    /// Embree build quality (`low`, `medium`, `high`).
+    pub quality: String,
+    /// Also compare with brute force (watertight kernel), by the same tolerance rules.
+    pub bruteforce: bool,
+    /// Also trace with the exact reference (comparison `exact` and error figures).
+    pub exact: bool,
+}
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        CheckOptions {
+            tol_rel: 1e-4,
+            tol_abs: None,
+            isa: "avx2".into(),
+            quality: "high".into(),
+            bruteforce: false,
+            exact: false,
+        }
+    }
+}
+
+/// The text of a caught panic payload.
+pub fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    peers::panic_text(p)
+}
+
+/// Trace `rays` with `accel` and compare ray by ray with Embree (fast and robust) and, as asked,
+/// brute force and the exact reference: the verdict table, ULP figures and the results document
+/// of `validate`. A panic of `accel` while tracing is caught and recorded in `failure`.
+pub fn check(
+    accel: &dyn DynAccel,
+    accel_spec: &str,
+    scene: &Arc<Scene>,
+    rays: &RaySet,
+    generator: &str,
+    opts: &CheckOptions,
+) -> Result<ValidateReport> {
+    let quality = parse_quality(&opts.quality)?;
+    let tol = tolerance(scene, opts.tol_rel, opts.tol_abs)?;
+    let cfg = EmbreeConfig {
+        isa: opts.isa.clone(),
+        threads: 1,
+        quality,
+        robust: false,
+    };
+    let device = Arc::new(EmbreeDevice::new(&cfg)?);
+    let name = accel_spec
+        .split(':')
+        .next()
+        .unwrap_or(accel_spec)
+        .trim()
+        .to_string();
+    let mut report = ValidateReport {
+        schema_version: results::SCHEMA_VERSION,
+        kind: "validate",
+        machine: results::Machine::current(),
+        scene: SceneInfo::of(scene),
+        rays: RaysInfo {
+            kind: rays.kind.name().to_string(),
+            count: rays.rays.len(),
+            seed: rays.seed,
+            query: if rays.any_hit { "any" } else { "closest" },
+            generator: generator.to_string(),
+        },
+        accel: name,
+        accel_spec: accel_spec.to_string(),
+        accel_params: accel.params(),
+        exact_contract: accel.exact_contract(),
+        caveat: accel.caveat(),
+        tolerance: tol,
+        embree: results::EmbreeInfo {
+            version: device.version_string(),
+            isa: device.isa().to_string(),
+            threads: cfg.threads,
+            quality: opts.quality.clone(),
+        },
+        comparisons: Vec::new(),
+        errors_vs_exact: Vec::new(),
+        lazy: None,
+        failure: None,
+    };
+    let ours = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        trace::answers(accel, rays, accel_spec)
+    })) {
+        Ok(a) => a,
+        Err(p) => {
+            report.failure = Some(format!("panicked while tracing: {}", panic_message(&*p)));
+            return Ok(report);
+        }
+    };
+    let mut refs: Vec<(&str, trace::Answers)> = Vec::new();
+    for robust in [false, true] {
+        let es = EmbreeScene::build(&device, scene, quality, robust)?;
+        let name = if robust { "embree-robust" } else { "embree" };
+        refs.push((name, trace::answers(&es, rays, name)));
+    }
+    if opts.bruteforce {
+        let bf = crate::specs::build(&"bruteforce".parse()?, scene.clone())?;
+        refs.push((
+            "bruteforce",
+            trace::answers(bf.as_ref(), rays, "bruteforce"),
+        ));
+    }
+    if opts.exact {
+        let t0 = Instant::now();
+        let ex = accel_core::exact::Exact::new(scene.clone());
+        let exact = trace::answers(&ex, rays, "exact");
+        let (pairs, exact_calls) = ex.decisions();
+        eprintln!(
+            "exact reference in {:.3} s ({pairs} ray/triangle pairs, {exact_calls} decided by exact arithmetic)",
+            t0.elapsed().as_secs_f64()
+        );
+        report.errors_vs_exact.push(ExactErrors {
+            tracer: accel_spec.to_string(),
+            figures: trace::errors(scene, rays, &ours, &exact),
+        });
+        for (name, theirs) in &refs {
+            report.errors_vs_exact.push(ExactErrors {
+                tracer: name.to_string(),
+                figures: trace::errors(scene, rays, theirs, &exact),
+            });
+        }
+        refs.push(("exact", exact));
+    }
+    report.comparisons = refs
+        .iter()
+        .map(|(name, theirs)| trace::compare(name, scene, rays, &ours, theirs, &tol))
+        .collect();
+    report.lazy = accel.lazy_stats();
+    Ok(report)
+}
+
+impl ValidateReport {
+    /// The smallest agree+tie fraction over the comparisons (1 when there are none).
+    pub fn worst_agree_or_tie(&self) -> f64 {
+        self.comparisons
+            .iter()
+            .map(|c| c.verdicts.agree_or_tie_fraction())
+            .fold(1.0, f64::min)
+    }
+
+    /// The comparison with reference `name`, if made.
+    pub fn comparison(&self, name: &str) -> Option<&Comparison> {
+        self.comparisons.iter().find(|c| c.reference == name)
+    }
+
+    /// Print the verdict table, the notes (lazy work, exact contract, caveat, failure) and the
+    /// error figures, as `accel-bench validate` does.
+    pub fn print(&self, scene: &Scene, rays: &RaySet) {
+        if let Some(f) = &self.failure {
+            println!("{}: FAILED: {f}", self.accel_spec);
+            return;
+        }
+        print_table(&self.accel_spec, scene, rays, &self.comparisons);
+        if let Some(l) = &self.lazy {
+            let cap = self.accel_params["max_bytes"]
+                .as_u64()
+                .map_or(String::new(), |c| format!(" of the cap max_bytes={c}"));
+            println!(
+                "lazily built while tracing: {} nodes made ({} of them by these rays, {:.3} s inside tracing), {} bytes{cap}, {} refused at the cap",
+                l.nodes, l.made_in_trace, l.build_seconds_in_trace, l.bytes, l.refused_at_cap
+            );
+        }
+        if !self.exact_contract {
+            if crate::specs::is_peer(&self.accel) {
+                println!(
+                    "note: {} is a peer (third-party crate, exact contract off): compared by tolerance, its own kernel and traversal",
+                    self.accel_spec
+                );
+            } else {
+                println!(
+                    "note: {} does not promise brute force's answers (exact contract off): disagreements are the measured price of dropping the conservative traversal",
+                    self.accel_spec
+                );
+            }
+        }
+        if let Some(c) = &self.caveat {
+            println!("caveat ({}): {c}", self.accel_spec);
+        }
+        if !self.errors_vs_exact.is_empty() {
+            println!();
+            print_errors(&self.errors_vs_exact);
+        }
+    }
 }
 
 /// Run `validate`.
@@ -219,10 +439,10 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
             structure_names()
         );
     }
-    accel_core::spec::find_structure(&spec.name)?;
-    let quality = parse_quality(&a.device.quality)?;
+    crate::specs::find(&spec.name)?;
+    parse_quality(&a.device.quality)?;
     let (scene, ray_cfg) = load_scene(dir, &a.scene)?;
-    let tol = tolerance(&scene, a.tol_rel, a.tol_abs)?;
+    tolerance(&scene, a.tol_rel, a.tol_abs)?;
     eprintln!(
         "scene {} ({} triangles)",
         scene.name(),
@@ -230,7 +450,19 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
     );
 
     let t0 = Instant::now();
-    let accel = accel_core::spec::build_spec(&spec, scene.clone())?;
+    let accel = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        crate::specs::build(&spec, scene.clone())
+    })) {
+        Ok(r) => r?,
+        Err(p) => {
+            println!(
+                "{}: FAILED: panicked while building: {}",
+                a.accel,
+                panic_message(&*p)
+            );
+            return Ok(ExitCode::from(4));
+        }
+    };
     eprintln!("built {} in {:.3} s", a.accel, t0.elapsed().as_secs_f64());
     accel
         .validate()
@@ -248,106 +480,25 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
     };
     let rays =
         accel_core::rays::generate_with(kind, &scene, a.count as usize, a.seed, gen, &ray_cfg)?;
-
-    let cfg = EmbreeConfig {
+    let opts = CheckOptions {
+        tol_rel: a.tol_rel,
+        tol_abs: a.tol_abs,
         isa: a.device.isa.clone(),
-        threads: 1,
-        quality,
-        robust: false,
+        quality: a.device.quality.clone(),
+        bruteforce: false,
+        exact: a.exact,
     };
-    let device = Arc::new(EmbreeDevice::new(&cfg)?);
-    let ours = trace::answers(accel.as_ref(), &rays, &a.accel);
-    let mut refs: Vec<(&str, trace::Answers)> = Vec::new();
-    for robust in [false, true] {
-        let es = EmbreeScene::build(&device, &scene, quality, robust)?;
-        let name = if robust { "embree-robust" } else { "embree" };
-        refs.push((name, trace::answers(&es, &rays, name)));
-    }
-    let mut errors = Vec::new();
-    if a.exact {
-        let t0 = Instant::now();
-        let ex = accel_core::exact::Exact::new(scene.clone());
-        let exact = trace::answers(&ex, &rays, "exact");
-        let (pairs, exact_calls) = ex.decisions();
-        eprintln!(
-            "exact reference in {:.3} s ({pairs} ray/triangle pairs, {exact_calls} decided by exact arithmetic)",
-            t0.elapsed().as_secs_f64()
-        );
-        errors.push(ExactErrors {
-            tracer: a.accel.clone(),
-            figures: trace::errors(&scene, &rays, &ours, &exact),
-        });
-        for (name, theirs) in &refs {
-            errors.push(ExactErrors {
-                tracer: name.to_string(),
-                figures: trace::errors(&scene, &rays, theirs, &exact),
-            });
-        }
-        refs.push(("exact", exact));
-    }
-    let comparisons: Vec<Comparison> = refs
-        .iter()
-        .map(|(name, theirs)| trace::compare(name, &scene, &rays, &ours, theirs, &tol))
-        .collect();
-
-    print_table(&a.accel, &scene, &rays, &comparisons);
-    let lazy = accel.lazy_stats();
-    if let Some(l) = &lazy {
-        let cap = accel.params()["max_bytes"]
-            .as_u64()
-            .map_or(String::new(), |c| format!(" of the cap max_bytes={c}"));
-        println!(
-            "lazily built while tracing: {} nodes made ({} of them by these rays, {:.3} s inside tracing), {} bytes{cap}, {} refused at the cap",
-            l.nodes, l.made_in_trace, l.build_seconds_in_trace, l.bytes, l.refused_at_cap
-        );
-    }
-    if !accel.exact_contract() {
-        println!(
-            "note: {} does not promise brute force's answers (exact contract off): disagreements are the measured price of dropping the conservative traversal",
-            a.accel
-        );
-    }
-    if !errors.is_empty() {
-        println!();
-        print_errors(&errors);
-    }
-    let report = ValidateReport {
-        schema_version: results::SCHEMA_VERSION,
-        kind: "validate",
-        machine: results::Machine::current(),
-        scene: SceneInfo::of(&scene),
-        rays: RaysInfo {
-            kind: kind.name().to_string(),
-            count: rays.rays.len(),
-            seed: a.seed,
-            query: if rays.any_hit { "any" } else { "closest" },
-            generator: gen_name,
-        },
-        accel: spec.name.clone(),
-        accel_spec: a.accel.clone(),
-        accel_params: accel.params(),
-        exact_contract: accel.exact_contract(),
-        tolerance: tol,
-        embree: results::EmbreeInfo {
-            version: device.version_string(),
-            isa: device.isa().to_string(),
-            threads: cfg.threads,
-            quality: a.device.quality.clone(),
-        },
-        comparisons,
-        errors_vs_exact: errors,
-        lazy,
-    };
+    let report = check(accel.as_ref(), &a.accel, &scene, &rays, &gen_name, &opts)?;
+    report.print(&scene, &rays);
     if let Some(p) = &a.json {
         results::write_json_atomic(p, &report)?;
         eprintln!("wrote {}", p.display());
     }
+    if report.failure.is_some() {
+        return Ok(ExitCode::from(4));
+    }
     if let Some(min) = a.min_agree {
-        let worst = report
-            .comparisons
-            .iter()
-            .map(|c| c.verdicts.agree_or_tie_fraction())
-            .fold(1.0, f64::min);
+        let worst = report.worst_agree_or_tie();
         if worst < min {
             eprintln!("agree+tie fraction {worst:.6} is below --min-agree {min}");
             return Ok(ExitCode::from(3));
@@ -357,7 +508,7 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
 }
 
 fn structure_names() -> String {
-    accel_core::spec::structures()
+    crate::specs::structures()
         .iter()
         .map(|s| s.name)
         .collect::<Vec<_>>()

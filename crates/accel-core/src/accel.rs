@@ -184,6 +184,11 @@ pub trait Accel: Send + Sync {
     fn lazy_stats(&self) -> Option<LazyStats> {
         None
     }
+    /// A stated limitation of this structure's answers that results and reports print next to it
+    /// (e.g. a third-party kernel's absolute determinant cutoff); `None` for the notes' structures.
+    fn caveat(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A structure that can be built from a scene with a parameter set.
@@ -219,6 +224,10 @@ pub trait DynAccel: Send + Sync {
     fn exact_contract(&self) -> bool;
     /// See [`Accel::lazy_stats`].
     fn lazy_stats(&self) -> Option<LazyStats>;
+    /// See [`Accel::caveat`].
+    fn caveat(&self) -> Option<String> {
+        None
+    }
 }
 
 /// Whether `T` answers `ray` at all, or the facade's guard answers "no hit" for it.
@@ -287,6 +296,9 @@ impl<T: Accel> DynAccel for T {
     }
     fn lazy_stats(&self) -> Option<LazyStats> {
         Accel::lazy_stats(self)
+    }
+    fn caveat(&self) -> Option<String> {
+        Accel::caveat(self)
     }
 }
 

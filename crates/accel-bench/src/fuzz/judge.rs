@@ -75,7 +75,7 @@ fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
 /// applicable), which is not a failure; a panic is one.
 pub fn build(spec: &AccelSpec, scene: &Arc<Scene>) -> Result<Option<Box<dyn DynAccel>>, Failure> {
     match catch_unwind(AssertUnwindSafe(|| {
-        accel_core::spec::build_spec(spec, scene.clone())
+        crate::specs::build(spec, scene.clone())
     })) {
         Ok(Ok(a)) => Ok(Some(a)),
         Ok(Err(_)) => Ok(None),

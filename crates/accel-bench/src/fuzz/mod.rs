@@ -9,7 +9,7 @@ pub mod shrink;
 
 use crate::results;
 use accel_core::crosscheck::{
-    default_specs, is_kernel_structure, spec_kernel, spec_string, with_kernel, Answers, Query,
+    default_specs, spec_kernel, spec_string, with_kernel, Answers, Query,
 };
 use accel_core::{AccelSpec, KernelKind, Ray};
 use anyhow::{bail, Context, Result};
@@ -117,8 +117,14 @@ pub fn parse_specs(args: &[String]) -> Result<Vec<(AccelSpec, KernelKind)>> {
         let mut v = Vec::new();
         for a in args {
             let s: AccelSpec = a.parse()?;
-            accel_core::spec::find_structure(&s.name)?;
-            if !is_kernel_structure(&s.name) {
+            let info = crate::specs::find(&s.name)?;
+            if crate::specs::is_peer(&s.name) {
+                bail!(
+                    "{}: a peer (third-party crate, exact contract off) is not checked bit for bit by fuzz; validate, run and stress compare it by tolerance",
+                    s.name
+                );
+            }
+            if !info.keys.iter().any(|(k, _)| *k == "kernel") {
                 bail!(
                     "{}: a 2-D structure (no kernel) cannot be checked by fuzz, whose scenes are 3-D",
                     s.name
@@ -145,7 +151,7 @@ pub fn parse_specs(args: &[String]) -> Result<Vec<(AccelSpec, KernelKind)>> {
         .map(|s| {
             let k =
                 spec_kernel(&s).map_err(|e| anyhow::anyhow!("{}: kernel: {e}", spec_string(&s)))?;
-            accel_core::spec::build_spec(&s, probe.clone())?;
+            crate::specs::build(&s, probe.clone())?;
             Ok((s, k))
         })
         .collect()

@@ -425,7 +425,7 @@ impl SceneCtx {
             let spec: AccelSpec = reference.parse()?;
             let rays = &self.sets[si].rays;
             let trace = || -> Result<Answers> {
-                let bf = accel_core::spec::build_spec(&spec, self.scene.clone())?;
+                let bf = crate::specs::build(&spec, self.scene.clone())?;
                 Ok(answers(bf.as_ref(), rays, reference))
             };
             // 3-D brute force (`bruteforce:kernel=K`) is cached; the 2-D one is cheap and its
@@ -503,7 +503,7 @@ fn build_one(
     scene: &Arc<Scene>,
 ) -> Result<std::result::Result<BuiltAccel, NotBuilt>> {
     let t = Instant::now();
-    let acc = match accel_core::spec::build_spec(spec, scene.clone()) {
+    let acc = match crate::specs::build(spec, scene.clone()) {
         Ok(acc) => acc,
         Err(accel_core::SpecError::Build {
             error: accel_core::BuildError::NotApplicable(why),

@@ -88,7 +88,7 @@ impl Budgets {
             .with_context(|| format!("--budget {arg:?}: expected NAME:key=value[,...]"))?;
         let name = name.trim();
         if name != "*" {
-            accel_core::spec::find_structure(name).with_context(|| format!("--budget {arg:?}"))?;
+            crate::specs::find(name).with_context(|| format!("--budget {arg:?}"))?;
         }
         let mut b = if name == "*" {
             self.default.clone()
@@ -197,10 +197,10 @@ fn all_kinds() -> Vec<String> {
         .to_vec()
 }
 
-/// Every registered structure with its defaults, plus brute force and the kd-tree with the
+/// Every structure of accel-core with its defaults, plus brute force and the kd-tree with the
 /// Möller–Trumbore kernel, so the error figures against exact compare the two kernels, and the
 /// kd-tree's plain float traversal (`exact=false`), so the run-time-against-error plot shows the
-/// price of exactness.
+/// price of exactness. The peers are added per suite ([`DEFAULT_PEERS`], [`CI_PEERS`]).
 pub fn default_accels() -> Vec<String> {
     let mut v: Vec<String> = accel_core::spec::structures()
         .iter()
@@ -213,6 +213,13 @@ pub fn default_accels() -> Vec<String> {
     ]);
     v
 }
+
+/// The peers (third-party crates, compared by tolerance) of the `default` and `full` suites.
+pub const DEFAULT_PEERS: &[&str] = &["obvhs", "bvh", "tinybvh", "tinybvh:layout=bvh"];
+
+/// The one peer of the `ci` suite: pure Rust (valgrind runs the ci suite's instruction counts,
+/// and tinybvh's C++ is compiled with `-march=native`), and cheap to build.
+pub const CI_PEERS: &[&str] = &["obvhs"];
 
 /// Embree's rows: fast at the configured quality (`embree`, the denominator), robust, and fast
 /// at the two other qualities.
@@ -328,8 +335,13 @@ pub fn suite(
         threads: None,
     };
     match name {
-        "default" => plan.scenes = defaults()?,
+        "default" => {
+            plan.scenes = defaults()?;
+            plan.accels
+                .extend(DEFAULT_PEERS.iter().map(|s| s.to_string()));
+        }
         "ci" => {
+            plan.accels.extend(CI_PEERS.iter().map(|s| s.to_string()));
             plan.scenes = CI_SCENES.iter().map(|s| entry(s, CI_HEATMAPS)).collect();
             plan.counts = vec![1024];
             plan.repeats = 5;
@@ -337,6 +349,8 @@ pub fn suite(
         }
         "full" => {
             plan.scenes = defaults()?;
+            plan.accels
+                .extend(DEFAULT_PEERS.iter().map(|s| s.to_string()));
             let dir = match scene_dir {
                 Some(d) => Some(d.to_path_buf()),
                 None => {
@@ -393,7 +407,7 @@ impl Plan {
         }
         for s in &self.accels {
             let spec: accel_core::AccelSpec = s.parse()?;
-            accel_core::spec::find_structure(&spec.name)?;
+            crate::specs::find(&spec.name)?;
         }
         for m in &self.embree_modes {
             embree_mode(m, &self.quality)?;
