@@ -503,7 +503,23 @@ fn build_one(
     scene: &Arc<Scene>,
 ) -> Result<std::result::Result<BuiltAccel, NotBuilt>> {
     let t = Instant::now();
-    let acc = match crate::specs::build(spec, scene.clone()) {
+    let built = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        crate::specs::build(spec, scene.clone())
+    }));
+    let built = match built {
+        Ok(b) => b,
+        Err(p) => {
+            return Ok(Err((
+                format!(
+                    "{} failed: panicked while building: {}",
+                    spec.name,
+                    crate::validate::panic_message(&*p)
+                ),
+                None,
+            )))
+        }
+    };
+    let acc = match built {
         Ok(acc) => acc,
         Err(accel_core::SpecError::Build {
             error: accel_core::BuildError::NotApplicable(why),
@@ -650,8 +666,10 @@ fn accel_unit(
                     spec: spec_text.clone(),
                     params: serde_json::Value::Null,
                     exact_contract: true,
+                    caveat: None,
                 },
                 skipped: None,
+                failure: None,
                 budget: None,
                 build: None,
                 trace: None,
@@ -664,6 +682,9 @@ fn accel_unit(
             };
             if let Some((why, skip, build)) = &refused {
                 rec.skipped = Some(why.clone());
+                if why.contains(" failed: panicked ") {
+                    rec.failure = Some(why.clone());
+                }
                 rec.budget = skip.clone();
                 rec.build = build.clone();
                 records.push(rec);
@@ -712,15 +733,37 @@ fn accel_unit(
             };
             ctx.refs(plan, si, dev)?;
             let set = &ctx.sets[si];
-            let m = measure(
-                b.acc.as_ref(),
-                b.build.seconds,
-                b.after_build,
-                &ctx.fast,
-                &set.rays,
-                plan.repeats,
-                &format!("{} (check)", spec.name),
-            )?;
+            rec.accel.caveat = b.acc.caveat();
+            let measured = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                measure(
+                    b.acc.as_ref(),
+                    b.build.seconds,
+                    b.after_build,
+                    &ctx.fast,
+                    &set.rays,
+                    plan.repeats,
+                    &format!("{} (check)", spec.name),
+                )
+            }));
+            let m = match measured {
+                Ok(m) => m?,
+                Err(p) => {
+                    let why = format!(
+                        "{} failed: panicked while tracing: {}",
+                        spec.name,
+                        crate::validate::panic_message(&*p)
+                    );
+                    eprintln!("{spec_text} on {}: {why}", scene.name());
+                    rec.accel.params = b.acc.params();
+                    rec.accel.exact_contract = b.acc.exact_contract();
+                    rec.build = Some(b.build.clone());
+                    rec.skipped = Some(why.clone());
+                    rec.failure = Some(why);
+                    records.push(rec);
+                    bar.inc(1);
+                    continue;
+                }
+            };
             let nf = n.max(1) as f64;
             let cold = m.lazy.as_ref().map_or(0.0, |l| l.cold_seconds);
             last = Some((cold / nf, m.trace.median_seconds / nf, n));
@@ -756,8 +799,11 @@ fn accel_unit(
                 .map_err(|(why, _)| anyhow::anyhow!("{spec_text}: rebuild refused: {why}"))?,
         };
         let rays = ctx.heat_rays(plan)?;
-        let c = counted(b.acc.as_ref(), rays);
-        Some(Heatmap {
+        // A structure that panics on these rays has its failure in its records already.
+        let c = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            counted(b.acc.as_ref(), rays)
+        }));
+        c.ok().map(|c| Heatmap {
             unit: unit.index,
             scene: scene.name().to_string(),
             spec: spec_text.clone(),
@@ -1064,19 +1110,31 @@ pub fn main(dir: &Path, a: RunArgs) -> Result<ExitCode> {
 
 fn print_summary(r: &RunFile) {
     println!(
-        "{:<18} {:<8} {:>8} {:<24} {:>9} {:>10} {:>12} {:>7} {:>10} {:>12}",
+        "{:<18} {:<8} {:>8} {:<34} {:>9} {:>7} {:>10} {:>12} {:>7} {:>10} {:>12}",
         "scene",
         "rays",
         "count",
         "structure",
         "build s",
+        "B/tri",
         "Mrays/s",
         "time/embree",
         "spread",
         "all-thr.",
         "agree+tie%"
     );
+    let mut caveats: Vec<(String, String)> = Vec::new();
     for rec in &r.records {
+        let label = if crate::specs::is_peer(&rec.accel.name) {
+            format!("{} (peer)", rec.accel.spec)
+        } else {
+            rec.accel.spec.clone()
+        };
+        if let Some(c) = &rec.accel.caveat {
+            if !caveats.iter().any(|(s, _)| *s == rec.accel.spec) {
+                caveats.push((rec.accel.spec.clone(), c.clone()));
+            }
+        }
         match (&rec.build, &rec.trace) {
             (Some(b), Some(t)) => {
                 let worst = rec
@@ -1085,12 +1143,13 @@ fn print_summary(r: &RunFile) {
                     .map(|c| c.verdicts.agree_or_tie_fraction())
                     .fold(1.0, f64::min);
                 println!(
-                    "{:<18} {:<8} {:>8} {:<24} {:>9.3} {:>10.3} {:>12.2} {:>6.0}% {:>10.2} {:>12.4}",
+                    "{:<18} {:<8} {:>8} {:<34} {:>9.3} {:>7.1} {:>10.3} {:>12.2} {:>6.0}% {:>10.2} {:>12.4}",
                     rec.scene.name,
                     rec.rays.kind,
                     rec.rays.count,
-                    rec.accel.spec,
+                    label,
                     b.seconds,
+                    b.stats.bytes as f64 / rec.scene.triangles.max(1) as f64,
                     t.mrays_per_s,
                     t.time_ratio_to_embree,
                     100.0 * t.noise(),
@@ -1099,14 +1158,23 @@ fn print_summary(r: &RunFile) {
                 );
             }
             _ => println!(
-                "{:<18} {:<8} {:>8} {:<24} {}",
+                "{:<18} {:<8} {:>8} {:<34} {}",
                 rec.scene.name,
                 rec.rays.kind,
                 rec.rays.count,
-                rec.accel.spec,
+                label,
                 rec.skipped.as_deref().unwrap_or("skipped")
             ),
         }
+    }
+    if r.records
+        .iter()
+        .any(|rec| crate::specs::is_peer(&rec.accel.name))
+    {
+        println!("(peer): a third-party crate, exact contract off: compared with Embree and exact by tolerance, never bit for bit");
+    }
+    for (spec, c) in caveats {
+        println!("caveat ({spec}): {c}");
     }
 }
 

@@ -280,8 +280,12 @@ pub struct AccelRecord {
     /// Full parameters.
     pub params: serde_json::Value,
     /// Whether the structure promises brute force's answers bit for bit (`false` for
-    /// `kdtree:exact=false`; `true` when the build was skipped and nothing is known).
+    /// `kdtree:exact=false` and every peer; `true` when the build was skipped and nothing is known).
     pub exact_contract: bool,
+    /// The structure's stated limitation ([`accel_core::Accel::caveat`]), for the report to print
+    /// next to it (e.g. tinybvh's scalar determinant cutoff).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub caveat: Option<String>,
 }
 
 /// The work of a lazily built structure (`lazy_stats()` is `Some` after its build) in one record:
@@ -329,6 +333,10 @@ pub struct Record {
     pub accel: AccelRecord,
     /// Why the record was skipped, if it was (no trace then).
     pub skipped: Option<String>,
+    /// The structure panicked while building or tracing: the message (`skipped` says so too, and
+    /// the record has no trace). A finding about that structure, recorded while the run goes on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
     /// For a skip by a budget: which, and the figure.
     pub budget: Option<BudgetSkip>,
     /// Build measurements (also present when the build was over its time or memory budget).
