@@ -28,25 +28,9 @@ fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
-/// The file without timings and run identity (the rule of `run::schema::without_timings`:
-/// keys naming a time, `machine`, `merged_from`, `scaling`, and Embree's memory-monitor bytes).
-fn strip(v: &Value, in_embree: bool) -> Value {
-    match v {
-        Value::Object(m) => Value::Object(
-            m.iter()
-                .filter(|(k, _)| {
-                    !(k.contains("seconds")
-                        || k.contains("mrays")
-                        || k.contains("ratio")
-                        || ["machine", "merged_from", "scaling"].contains(&k.as_str())
-                        || (in_embree && *k == "bytes"))
-                })
-                .map(|(k, x)| (k.clone(), strip(x, in_embree || k == "embree_records")))
-                .collect(),
-        ),
-        Value::Array(a) => Value::Array(a.iter().map(|x| strip(x, in_embree)).collect()),
-        x => x.clone(),
-    }
+/// The file without timings and run identity: the library's own rule.
+fn strip(v: &Value) -> Value {
+    accel_bench::run::schema::without_timings(v)
 }
 
 /// A small matrix: two scenes × (two Embree modes + three structures, one lazily built).
@@ -84,7 +68,7 @@ fn run_matrix(out: &Path, extra: &[&str]) {
 
 /// Assert two results files hold the same records (timings aside), and say what differs.
 fn assert_same(a: &Value, b: &Value) {
-    let (a, b) = (strip(a, false), strip(b, false));
+    let (a, b) = (strip(a), strip(b));
     for key in [
         "records",
         "embree_records",

@@ -489,7 +489,6 @@ pub struct ScalingFit {
 /// `embree_records`, which its memory monitor reports with an allocator block of noise between
 /// identical runs (seen here: 260 736 and 273 152 bytes for the same robust build of
 /// bunny_lowres on fresh one-thread devices). Two runs of the same matrix agree on what is left.
-#[cfg_attr(not(test), allow(dead_code))]
 pub fn without_timings(v: &serde_json::Value) -> serde_json::Value {
     strip(v, false)
 }
