@@ -181,7 +181,10 @@ pub fn rows(v: &Value) -> Vec<Row> {
             total_cold: r["total_seconds_cold"].as_f64(),
             // A structure without the exact contract (`kdtree:exact=false`) is marked in every
             // table and legend, so its errors are read as the measured price of exactness.
-            label: if r["accel"]["exact_contract"].as_bool() == Some(false) {
+            // A peer (third-party crate) is compared by tolerance, never bit for bit: marked too.
+            label: if crate::specs::is_peer(r["accel"]["name"].as_str().unwrap_or("")) {
+                format!("{spec} (peer, tolerance)")
+            } else if r["accel"]["exact_contract"].as_bool() == Some(false) {
                 format!("{spec} (inexact)")
             } else {
                 spec.clone()

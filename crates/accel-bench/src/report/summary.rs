@@ -145,6 +145,7 @@ pub fn summary(v: &Value, rows: &[Row], panels: &[Panel]) -> String {
         s,
         "\nCounters are means per ray (cells stepped, inner nodes visited, leaves visited, ray/primitive tests); refs / tri is stored references per triangle, bytes / tri the structure's own bytes per triangle.\n"
     );
+    peers_section(&mut s, v);
     embree_table(&mut s, v);
     errors_table(&mut s, v);
     break_even_tables(&mut s, panels);
@@ -152,6 +153,60 @@ pub fn summary(v: &Value, rows: &[Row], panels: &[Panel]) -> String {
     skipped_table(&mut s, v);
     scaling_table(&mut s, v);
     s
+}
+
+/// The peers (third-party crates) of the file, their tolerance contract, every structure's stated
+/// caveat, and every failure (a panic caught while building or tracing): findings, not hidden.
+fn peers_section(s: &mut String, v: &Value) {
+    let mut caveats: Vec<(String, String)> = Vec::new();
+    let mut peers: Vec<String> = Vec::new();
+    let mut failures: Vec<(String, String, String, String)> = Vec::new();
+    for r in array(&v["records"]) {
+        let spec = r["accel"]["spec"].as_str().unwrap_or("?").to_string();
+        if crate::specs::is_peer(r["accel"]["name"].as_str().unwrap_or(""))
+            && !peers.contains(&spec)
+        {
+            peers.push(spec.clone());
+        }
+        if let Some(c) = r["accel"]["caveat"].as_str() {
+            if !caveats.iter().any(|(s, _)| *s == spec) {
+                caveats.push((spec.clone(), c.to_string()));
+            }
+        }
+        if let Some(f) = r["failure"].as_str() {
+            failures.push((
+                r["scene"]["name"].as_str().unwrap_or("?").to_string(),
+                spec.clone(),
+                r["rays"]["kind"].as_str().unwrap_or("?").to_string(),
+                f.to_string(),
+            ));
+        }
+    }
+    if peers.is_empty() && caveats.is_empty() && failures.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n## Peers, caveats and failures\n");
+    if !peers.is_empty() {
+        let _ = writeln!(
+            s,
+            "Peers (third-party crates, marked \"(peer, tolerance)\"): {}. Their kernels and traversals differ from brute force's, so they have no exact contract (`exact_contract: false`): their answers are compared with Embree and the exact reference by tolerance (agree, tie, t mismatch, false miss, false hit), never as bit-exact failures.\n",
+            peers.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>().join(", ")
+        );
+    }
+    for (spec, c) in &caveats {
+        let _ = writeln!(s, "- caveat of `{spec}`: {c}");
+    }
+    if !failures.is_empty() {
+        let _ = writeln!(s, "\n| scene | structure | rays | failure (caught panic) |");
+        let _ = writeln!(s, "|---|---|---|---|");
+        for (scene, spec, rays, f) in failures {
+            let _ = writeln!(
+                s,
+                "| {scene} | `{spec}` | {rays} | {} |",
+                f.replace('|', "\\|")
+            );
+        }
+    }
 }
 
 /// Embree's own rows: per scene, ray set and mode, build seconds (one thread and every thread),
