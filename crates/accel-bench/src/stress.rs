@@ -55,6 +55,11 @@ pub fn default_accels() -> Vec<String> {
     for s in crate::specs::structures() {
         if s.keys.iter().any(|(k, _)| *k == "kernel") {
             out.extend(KernelKind::ALL.map(|k| format!("{}:kernel={}", s.name, k.name())));
+        } else if s.name == "tinybvh" {
+            // tinybvh's BVH8_CPU traversal segfaults (tiny_bvh.h, BVH8_CPU::Intersect) on the
+            // `huge` case, which no catch_unwind can record: the default set takes its scalar
+            // layout; `--accel tinybvh` still runs the 8-wide one (README, Peers).
+            out.push("tinybvh:layout=bvh".to_string());
         } else {
             out.push(s.name.to_string());
         }
