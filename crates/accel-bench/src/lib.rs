@@ -5,6 +5,8 @@
 //! [`api`]; the other modules are the binary's subcommands, public so the API and the integration
 //! tests reuse them rather than copy them.
 
+#![warn(missing_docs)]
+
 pub mod api;
 pub mod cache;
 pub mod fuzz;

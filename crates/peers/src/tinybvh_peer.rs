@@ -304,7 +304,7 @@ impl TinyBvh {
         };
         #[cfg(not(target_arch = "x86_64"))]
         let steps: u32 = unreachable!("refused at build");
-        let hit = (r.prim != NO_PRIM).then(|| Hit {
+        let hit = (r.prim != NO_PRIM).then_some(Hit {
             t: r.t + shift,
             prim: r.prim,
             u: r.u,

@@ -114,6 +114,7 @@ pub fn bruteforce_spec(kernel: KernelKind) -> AccelSpec {
 
 /// Check `spec` against brute force's `reference` answers on `rays`: `Ok(None)` when bit-exact
 /// (or the build refused the scene), the first failure otherwise. `Err(())` when refused.
+#[allow(clippy::result_unit_err)] // `Err(())` is "refused", documented above; no error to carry.
 pub fn check_spec(
     spec: &AccelSpec,
     scene: &Arc<Scene>,
