@@ -121,7 +121,11 @@ impl Palette {
 
     /// The legend text of a tracer: the spec, marked when it does not promise exact answers.
     pub fn label(&self, tracer: &str) -> String {
-        if self.inexact.iter().any(|s| s == tracer) {
+        let name = tracer.split(':').next().unwrap_or(tracer);
+        if crate::specs::is_peer(name) && self.inexact.iter().any(|s| s == tracer) {
+            // A third-party crate: compared by tolerance, never bit for bit.
+            format!("{tracer} (peer, tolerance)")
+        } else if self.inexact.iter().any(|s| s == tracer) {
             format!("{tracer} (inexact)")
         } else {
             tracer.to_string()
@@ -617,6 +621,25 @@ mod tests {
         assert_eq!(
             unique_stems(["a:b", "a=b", "c", "A_B"]),
             ["a_b", "a_b-2", "c", "A_B-3"]
+        );
+    }
+
+    #[test]
+    fn peers_are_labelled_as_compared_by_tolerance() {
+        let v = serde_json::json!({
+            "records": [{"accel": {"name": "tinybvh", "spec": "tinybvh:layout=bvh", "exact_contract": false}},
+                        {"accel": {"name": "kdtree", "spec": "kdtree:exact=false", "exact_contract": false}},
+                        {"accel": {"name": "obvhs", "spec": "obvhs", "exact_contract": false}}],
+        });
+        let p = Palette::from_results(&v);
+        assert_eq!(
+            p.label("tinybvh:layout=bvh"),
+            "tinybvh:layout=bvh (peer, tolerance)"
+        );
+        assert_eq!(p.label("obvhs"), "obvhs (peer, tolerance)");
+        assert_eq!(
+            p.label("kdtree:exact=false"),
+            "kdtree:exact=false (inexact)"
         );
     }
 
