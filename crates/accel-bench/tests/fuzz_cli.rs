@@ -155,3 +155,69 @@ fn known_mt_repros_replay_as_files() {
         assert!(String::from_utf8_lossy(&o.stdout).contains("bruteforce:kernel=mt"));
     }
 }
+
+/// Peers are judged by tolerance against the exact reference: their wrong answers are counted
+/// and tagged as findings (exit code 0), deterministically, beside the bit-exact checks of ours.
+#[test]
+fn peers_are_judged_by_tolerance_against_exact() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    for d in [&a, &b] {
+        let out = bench(&[
+            "fuzz",
+            "--cases",
+            "40",
+            "--seed",
+            "1",
+            "--accel",
+            "obvhs",
+            "bvh",
+            "kdtree",
+            "--no-embree",
+            "--out",
+            d.path().to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{err}");
+        assert!(err.contains("2 peers (by tolerance)"), "{err}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("peer (by tolerance vs exact)"), "{text}");
+    }
+    let (sa, sb) = (summary(a.path(), 1), summary(b.path(), 1));
+    assert_eq!(
+        sa["peers"], sb["peers"],
+        "peer counts differ between identical runs"
+    );
+    // Ours stay bit-exact (and are not listed as peers); the peers are not bit-checked.
+    let specs = sa["structures"].as_object().unwrap();
+    assert!(specs.contains_key("kdtree:kernel=watertight"), "{specs:?}");
+    assert!(!specs.keys().any(|k| k.starts_with("obvhs")), "{specs:?}");
+    let peers = sa["peers"].as_object().unwrap();
+    assert_eq!(peers.len(), 2, "{peers:?}");
+    let rays = sa["rays"].as_u64().unwrap();
+    for (name, p) in peers {
+        let n = |k: &str| p[k].as_u64().unwrap();
+        assert_eq!(n("cases"), 40, "{name}");
+        assert_eq!(n("rays"), rays, "{name}");
+        assert!(
+            n("false_miss") + n("false_hit") <= n("wrong_vs_exact"),
+            "{name}"
+        );
+        assert!(n("wrong_vs_exact") <= 2 * rays, "{name}");
+        let tagged: u64 = p["tags"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert!(
+            tagged >= n("wrong_vs_exact"),
+            "{name}: every wrong answer is tagged"
+        );
+    }
+    // A finding, not a pass by construction: the fuzzer's slivers and far offsets make obvhs
+    // (its own Möller–Trumbore and box tests) miss real hits on this seed.
+    assert!(
+        peers["obvhs"]["false_miss"].as_u64().unwrap() > 0,
+        "{peers:?}"
+    );
+}

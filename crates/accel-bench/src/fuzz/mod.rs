@@ -1,6 +1,9 @@
 //! `accel-bench fuzz`: random scenes and rays; every structure bit-exact against brute force with
 //! its kernel (a difference is a traversal bug: shrunk and written as a repro), and every
 //! disagreement of our kernels with Embree classified with the exact reference as the arbiter.
+//! Peers (third-party structures, no exact contract) are judged by tolerance against the exact
+//! reference instead: their wrong answers and panics are counted and tagged as findings about
+//! that crate, and do not change the exit code.
 
 pub mod case;
 pub mod judge;
@@ -46,7 +49,8 @@ pub struct FuzzArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Structures under test, `NAME[:key=value,...]`; a spec without `kernel=` is run with both
-    /// kernels (default: every 3-D structure and the variants of `accel_core::crosscheck`).
+    /// kernels (default: every 3-D structure and the variants of `accel_core::crosscheck`). Peers
+    /// (`obvhs`, `bvh`, `tinybvh`) are judged by tolerance against the exact reference instead.
     #[arg(long, num_args = 1.., value_name = "SPEC")]
     pub accel: Vec<String>,
     /// Folder of repro files and the summary.
@@ -70,6 +74,34 @@ pub struct SpecStats {
     pub mismatches: u64,
 }
 
+/// Per-peer counts: a peer is judged by tolerance against the exact reference (it has its own
+/// kernel, so no bit-exact check applies), its wrong answers and panics are findings.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PeerStats {
+    /// Cases the peer was built on.
+    pub cases: u64,
+    /// Cases whose scene it refused to build.
+    pub refused: u64,
+    /// Rays traced (each with both queries).
+    pub rays: u64,
+    /// Rays × queries where its answer is wrong per exact (closest: not the exact closest
+    /// triangle or a genuine tie within tolerance; any: a different answer).
+    pub wrong_vs_exact: u64,
+    /// Closest-hit answers wrong per exact: false misses (it misses, exact hits).
+    pub false_miss: u64,
+    /// Closest-hit answers wrong per exact: false hits (it hits, exact misses).
+    pub false_hit: u64,
+    /// The wrong answers per tag of `oracle::compare::tags` (`untagged` for none).
+    pub tags: BTreeMap<String, u64>,
+    /// Cases where building or tracing panicked.
+    pub panics: u64,
+    /// The first few panic messages (case number and message).
+    pub panic_messages: Vec<String>,
+}
+
+/// Panic messages kept per peer in [`PeerStats::panic_messages`].
+const PEER_PANIC_MESSAGES: usize = 5;
+
 /// The summary of a run, written to `DIR/summary-SEED.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -91,6 +123,9 @@ pub struct Summary {
     pub seconds: f64,
     /// Per structure spec.
     pub structures: BTreeMap<String, SpecStats>,
+    /// Per peer spec: answers judged by tolerance against exact.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub peers: BTreeMap<String, PeerStats>,
     /// Per Embree mode, per kernel: disagreements classified against exact.
     pub embree: BTreeMap<String, BTreeMap<String, Classes>>,
     /// Per kernel: rays × queries where brute force with it is wrong per exact.
@@ -108,8 +143,40 @@ impl Summary {
     }
 }
 
-/// Parse `--accel` specs: each must name a registered 3-D structure and build on a small scene;
-/// a spec without `kernel=` is expanded to both kernels.
+/// A structure spec checked bit for bit, with the kernel of its brute-force reference.
+pub type KernelSpec = (AccelSpec, KernelKind);
+
+/// Parse `--accel` specs into the peers (judged by tolerance against exact) and the structures
+/// checked bit for bit: each must name a registered 3-D structure and build on a small scene; a
+/// structure spec without `kernel=` is expanded to both kernels.
+pub fn parse_all_specs(args: &[String]) -> Result<(Vec<KernelSpec>, Vec<AccelSpec>)> {
+    let (peers, others): (Vec<String>, Vec<String>) = args.iter().cloned().partition(|a| {
+        a.parse::<AccelSpec>()
+            .is_ok_and(|s| crate::specs::is_peer(&s.name))
+    });
+    let peers: Vec<AccelSpec> = peers.iter().map(|a| a.parse()).collect::<Result<_, _>>()?;
+    let probe = Arc::new(soup_scene(
+        "probe",
+        &[[
+            accel_core::Vec3::ZERO,
+            accel_core::Vec3::X,
+            accel_core::Vec3::Y,
+        ]],
+    )?);
+    for p in &peers {
+        crate::specs::build(p, probe.clone())
+            .with_context(|| format!("peer {}", spec_string(p)))?;
+    }
+    let specs = if others.is_empty() && !peers.is_empty() {
+        Vec::new()
+    } else {
+        parse_specs(&others)?
+    };
+    Ok((specs, peers))
+}
+
+/// Parse `--accel` specs of structures checked bit for bit (no peers): each must name a registered
+/// 3-D structure and build on a small scene; a spec without `kernel=` is expanded to both kernels.
 pub fn parse_specs(args: &[String]) -> Result<Vec<(AccelSpec, KernelKind)>> {
     let specs: Vec<AccelSpec> = if args.is_empty() {
         default_specs()
@@ -120,7 +187,7 @@ pub fn parse_specs(args: &[String]) -> Result<Vec<(AccelSpec, KernelKind)>> {
             let info = crate::specs::find(&s.name)?;
             if crate::specs::is_peer(&s.name) {
                 bail!(
-                    "{}: a peer (third-party crate, exact contract off) is not checked bit for bit by fuzz; validate, run and stress compare it by tolerance",
+                    "{}: a peer (third-party crate, exact contract off) is judged by tolerance against exact, not bit for bit: pass it to `fuzz --accel`",
                     s.name
                 );
             }
@@ -161,6 +228,7 @@ pub fn parse_specs(args: &[String]) -> Result<Vec<(AccelSpec, KernelKind)>> {
 struct Run<'a> {
     seed: u64,
     specs: &'a [(AccelSpec, KernelKind)],
+    peers: &'a [AccelSpec],
     device: Option<&'a EmbreeDevice>,
     out: &'a Path,
     summary: Summary,
@@ -239,6 +307,64 @@ impl Run<'_> {
         results::write_json_atomic(&path, &r)?;
         self.summary.repros.push(path.clone());
         Ok(Some(path))
+    }
+
+    /// Judge one peer on one case by tolerance against the exact answers: count its wrong
+    /// answers (tagged) and panics; nothing of it changes the exit code.
+    fn peer(
+        &mut self,
+        peer: &AccelSpec,
+        case: &Case,
+        scene: &Arc<accel_core::Scene>,
+        exact: &Answers,
+        tol: &oracle::compare::Tolerance,
+        pb: &ProgressBar,
+    ) {
+        let name = spec_string(peer);
+        let st = self.summary.peers.entry(name.clone()).or_default();
+        let panicked = |st: &mut PeerStats, f: Failure| {
+            st.panics += 1;
+            let msg = format!("case {}: {}", case.index, f.describe());
+            pb.suspend(|| eprintln!("PEER PANIC {name}: {msg}"));
+            if st.panic_messages.len() < PEER_PANIC_MESSAGES {
+                st.panic_messages.push(msg);
+            }
+        };
+        let accel = match judge::build(peer, scene) {
+            Ok(Some(a)) => a,
+            Ok(None) => {
+                st.refused += 1;
+                return;
+            }
+            Err(f) => return panicked(st, f),
+        };
+        st.cases += 1;
+        let rays = &case.rays;
+        let answers = match judge::trace(accel.as_ref(), rays) {
+            Ok(a) => a,
+            Err(f) => return panicked(st, f),
+        };
+        st.rays += rays.len() as u64;
+        for (i, ray) in rays.iter().enumerate() {
+            let (a, e) = (answers.closest[i].as_ref(), exact.closest[i].as_ref());
+            let tag_of = |h: Option<&accel_core::Hit>| {
+                h.map(|h| oracle::compare::classify_closest(scene, ray, Some(h), None, tol).tags)
+                    .unwrap_or(0)
+            };
+            if !judge::closest_right(scene, ray, a, e, tol) {
+                st.wrong_vs_exact += 1;
+                match (a, e) {
+                    (None, Some(_)) => st.false_miss += 1,
+                    (Some(_), None) => st.false_hit += 1,
+                    _ => {}
+                }
+                add_tags(&mut st.tags, tag_of(a.or(e)));
+            }
+            if answers.any[i] != exact.any[i] {
+                st.wrong_vs_exact += 1;
+                add_tags(&mut st.tags, tag_of(a.or(e)));
+            }
+        }
     }
 
     /// Run one case.
@@ -323,6 +449,9 @@ impl Run<'_> {
                 .entry(k.name().to_string())
                 .or_default() += wrong;
         }
+        for peer in self.peers {
+            self.peer(peer, case, &scene, &exact, &tol, pb);
+        }
         let Some(device) = self.device else {
             return Ok(());
         };
@@ -377,7 +506,7 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
         if a.cases == Some(0) {
             bail!("--cases must be at least 1");
         }
-        let specs = parse_specs(&a.accel)?;
+        let (specs, peers) = parse_all_specs(&a.accel)?;
         std::fs::create_dir_all(&a.out)
             .with_context(|| format!("creating the output folder {}", a.out.display()))?;
         let device = if a.no_embree {
@@ -385,10 +514,10 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
         } else {
             Some(repro::embree_device()?)
         };
-        Ok((specs, device))
+        Ok((specs, peers, device))
     })();
     // Exit code 1 means a mismatch, so every set-up failure (flags, folder, Embree) is 2.
-    let (specs, device) = match setup {
+    let (specs, peers, device) = match setup {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -406,8 +535,13 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
         (s, _) => s,
     };
     eprintln!(
-        "fuzz seed {seed} (rerun with --seed {seed}); {} structure specs{}; {}",
+        "fuzz seed {seed} (rerun with --seed {seed}); {} structure specs{}{}; {}",
         specs.len(),
+        if peers.is_empty() {
+            String::new()
+        } else {
+            format!(" and {} peers (by tolerance)", peers.len())
+        },
         if a.no_embree {
             ", no Embree"
         } else {
@@ -433,6 +567,7 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     let mut run = Run {
         seed,
         specs: &specs,
+        peers: &peers,
         device: device.as_ref(),
         out: &a.out,
         summary: Summary {
@@ -445,6 +580,7 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
             triangles: 0,
             seconds: 0.0,
             structures: BTreeMap::new(),
+            peers: BTreeMap::new(),
             embree: BTreeMap::new(),
             kernel_wrong_vs_exact: BTreeMap::new(),
             repros: Vec::new(),
@@ -485,6 +621,18 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     })
 }
 
+/// Count one wrong answer under each of its tags (`untagged` for none).
+fn add_tags(tags: &mut BTreeMap<String, u64>, bits: u8) {
+    if bits == 0 {
+        *tags.entry("untagged".into()).or_default() += 1;
+    }
+    for (i, n) in oracle::compare::tags::NAMES.iter().enumerate() {
+        if bits & (1 << i) != 0 {
+            *tags.entry(n.to_string()).or_default() += 1;
+        }
+    }
+}
+
 /// Print the summary tables.
 pub fn print_summary(s: &Summary) {
     println!(
@@ -502,6 +650,37 @@ pub fn print_summary(s: &Summary) {
         );
     }
     println!("bit-exact mismatches: {}", s.mismatches());
+    if !s.peers.is_empty() {
+        println!(
+            "{:<40} {:>7} {:>8} {:>9} {:>9} {:>10} {:>9} {:>7}  tags",
+            "peer (by tolerance vs exact)",
+            "cases",
+            "refused",
+            "rays",
+            "wrong",
+            "false_miss",
+            "false_hit",
+            "panics"
+        );
+        for (name, p) in &s.peers {
+            let tags: Vec<String> = p.tags.iter().map(|(t, n)| format!("{t}={n}")).collect();
+            println!(
+                "{:<40} {:>7} {:>8} {:>9} {:>9} {:>10} {:>9} {:>7}  {}",
+                name,
+                p.cases,
+                p.refused,
+                p.rays,
+                p.wrong_vs_exact,
+                p.false_miss,
+                p.false_hit,
+                p.panics,
+                tags.join(" ")
+            );
+            for m in &p.panic_messages {
+                println!("  panic: {m}");
+            }
+        }
+    }
     if let Some((i, secs, recipe)) = &s.slowest_case {
         println!("slowest case: {i} ({secs:.2} s): {}", recipe.join("; "));
     }
