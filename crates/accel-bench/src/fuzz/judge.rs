@@ -228,6 +228,18 @@ impl Class {
     }
 }
 
+/// Count one answer under each tag of `tag_bits` (`oracle::compare::tags`; `untagged` for none).
+pub fn add_tags(counts: &mut BTreeMap<String, u64>, tag_bits: u8) {
+    if tag_bits == 0 {
+        *counts.entry("untagged".into()).or_default() += 1;
+    }
+    for (i, n) in tags::NAMES.iter().enumerate() {
+        if tag_bits & (1 << i) != 0 {
+            *counts.entry(n.to_string()).or_default() += 1;
+        }
+    }
+}
+
 /// Disagreements of one kernel with one Embree mode, by class and documented-behaviour tag.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Classes {
@@ -256,14 +268,7 @@ impl Classes {
             Class::BothWrong => self.both_wrong += 1,
             Class::Tie => self.tie += 1,
         }
-        if tag_bits == 0 {
-            *self.tags.entry("untagged".into()).or_default() += 1;
-        }
-        for (i, n) in tags::NAMES.iter().enumerate() {
-            if tag_bits & (1 << i) != 0 {
-                *self.tags.entry(n.to_string()).or_default() += 1;
-            }
-        }
+        add_tags(&mut self.tags, tag_bits);
     }
 
     /// Add another count into this one.

@@ -358,11 +358,11 @@ impl Run<'_> {
                     (Some(_), None) => st.false_hit += 1,
                     _ => {}
                 }
-                add_tags(&mut st.tags, tag_of(a.or(e)));
+                judge::add_tags(&mut st.tags, tag_of(a.or(e)));
             }
             if answers.any[i] != exact.any[i] {
                 st.wrong_vs_exact += 1;
-                add_tags(&mut st.tags, tag_of(a.or(e)));
+                judge::add_tags(&mut st.tags, tag_of(a.or(e)));
             }
         }
     }
@@ -619,18 +619,6 @@ pub fn main(a: FuzzArgs) -> Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
-}
-
-/// Count one wrong answer under each of its tags (`untagged` for none).
-fn add_tags(tags: &mut BTreeMap<String, u64>, bits: u8) {
-    if bits == 0 {
-        *tags.entry("untagged".into()).or_default() += 1;
-    }
-    for (i, n) in oracle::compare::tags::NAMES.iter().enumerate() {
-        if bits & (1 << i) != 0 {
-            *tags.entry(n.to_string()).or_default() += 1;
-        }
-    }
 }
 
 /// Print the summary tables.
