@@ -143,6 +143,18 @@ impl Summary {
     }
 }
 
+/// The one-triangle scene every `--accel` spec must build on before a run starts.
+fn probe_scene() -> Result<Arc<accel_core::Scene>> {
+    Ok(Arc::new(soup_scene(
+        "probe",
+        &[[
+            accel_core::Vec3::ZERO,
+            accel_core::Vec3::X,
+            accel_core::Vec3::Y,
+        ]],
+    )?))
+}
+
 /// A structure spec checked bit for bit, with the kernel of its brute-force reference.
 pub type KernelSpec = (AccelSpec, KernelKind);
 
@@ -155,14 +167,7 @@ pub fn parse_all_specs(args: &[String]) -> Result<(Vec<KernelSpec>, Vec<AccelSpe
             .is_ok_and(|s| crate::specs::is_peer(&s.name))
     });
     let peers: Vec<AccelSpec> = peers.iter().map(|a| a.parse()).collect::<Result<_, _>>()?;
-    let probe = Arc::new(soup_scene(
-        "probe",
-        &[[
-            accel_core::Vec3::ZERO,
-            accel_core::Vec3::X,
-            accel_core::Vec3::Y,
-        ]],
-    )?);
+    let probe = probe_scene()?;
     for p in &peers {
         crate::specs::build(p, probe.clone())
             .with_context(|| format!("peer {}", spec_string(p)))?;
@@ -205,14 +210,7 @@ pub fn parse_specs(args: &[String]) -> Result<Vec<(AccelSpec, KernelKind)>> {
         }
         v
     };
-    let probe = Arc::new(soup_scene(
-        "probe",
-        &[[
-            accel_core::Vec3::ZERO,
-            accel_core::Vec3::X,
-            accel_core::Vec3::Y,
-        ]],
-    )?);
+    let probe = probe_scene()?;
     specs
         .into_iter()
         .map(|s| {
