@@ -196,8 +196,16 @@ fn peers_are_judged_by_tolerance_against_exact() {
     let rays = sa["rays"].as_u64().unwrap();
     for (name, p) in peers {
         let n = |k: &str| p[k].as_u64().unwrap();
-        assert_eq!(n("cases"), 40, "{name}");
-        assert_eq!(n("rays"), rays, "{name}");
+        // Every case is built, refused or a caught panic (obvhs's own consistency asserts fire on
+        // two of these cases when debug assertions are on, as in the test profile).
+        assert!(n("cases") + n("refused") <= 40, "{name}");
+        assert!(n("cases") + n("refused") + n("panics") >= 40, "{name}");
+        assert_eq!(
+            p["panic_messages"].as_array().unwrap().len() as u64,
+            n("panics").min(5),
+            "{name}"
+        );
+        assert!(n("rays") <= rays && n("rays") > 0, "{name}");
         assert!(
             n("false_miss") + n("false_hit") <= n("wrong_vs_exact"),
             "{name}"
