@@ -227,35 +227,40 @@ impl Accel for Obvhs {
     }
     fn stats(&self) -> BuildStats {
         let tri_bytes = std::mem::size_of_val(self.tris.as_slice()) as u64;
+        // Nodes and index array of either layout, leaves and depth from obvhs's own validation walk.
+        let of = |nodes: usize, node_bytes: usize, indices: &[u32], leaves: usize, depth: u32| {
+            BuildStats {
+                nodes: nodes as u64,
+                leaves: leaves as u64,
+                references: indices.len() as u64,
+                bytes: (node_bytes + std::mem::size_of_val(indices)) as u64 + tri_bytes,
+                max_depth: depth,
+                ..BuildStats::default()
+            }
+        };
         match &self.tree {
             None => BuildStats::default(),
             Some(Tree::Cw(b)) => {
                 let v = b.validate(&self.tris, false);
-                BuildStats {
-                    nodes: b.nodes.len() as u64,
-                    leaves: v.leaf_count as u64,
-                    references: b.primitive_indices.len() as u64,
-                    bytes: (std::mem::size_of_val(b.nodes.as_slice())
-                        + std::mem::size_of_val(b.primitive_indices.as_slice()))
-                        as u64
-                        + tri_bytes,
-                    max_depth: v.max_depth,
-                    ..BuildStats::default()
-                }
+                let nb = std::mem::size_of_val(b.nodes.as_slice());
+                of(
+                    b.nodes.len(),
+                    nb,
+                    &b.primitive_indices,
+                    v.leaf_count,
+                    v.max_depth,
+                )
             }
             Some(Tree::Two(b)) => {
                 let v = b.validate(&self.tris, false, false);
-                BuildStats {
-                    nodes: b.nodes.len() as u64,
-                    leaves: v.leaf_count as u64,
-                    references: b.primitive_indices.len() as u64,
-                    bytes: (std::mem::size_of_val(b.nodes.as_slice())
-                        + std::mem::size_of_val(b.primitive_indices.as_slice()))
-                        as u64
-                        + tri_bytes,
-                    max_depth: v.max_depth,
-                    ..BuildStats::default()
-                }
+                let nb = std::mem::size_of_val(b.nodes.as_slice());
+                of(
+                    b.nodes.len(),
+                    nb,
+                    &b.primitive_indices,
+                    v.leaf_count,
+                    v.max_depth,
+                )
             }
         }
     }
