@@ -523,16 +523,9 @@ pub fn main(dir: &Path, a: ValidateArgs) -> Result<ExitCode> {
     }
     crate::specs::find(&spec.name)?;
     parse_quality(&a.device.quality)?;
-    // The reference and ISA lists are checked before the scene is loaded (clear errors first);
-    // `check` resolves them again into devices.
-    let choice = references::parse_reference(&a.reference)?;
-    references::parse_isas(&a.device.isa)?;
-    if !choice.embree4 && references::embree3_library(&choice)?.is_none() {
-        bail!(
-            "no Embree reference left to compare with (--reference {})",
-            a.reference
-        );
-    }
+    // The reference list is parsed before the scene is loaded (a clear error first); `check`
+    // resolves it and the ISA list (whose notes it prints once) into devices.
+    references::parse_reference(&a.reference)?;
     let (scene, ray_cfg) = load_scene(dir, &a.scene)?;
     tolerance(&scene, a.tol_rel, a.tol_abs)?;
     eprintln!(
