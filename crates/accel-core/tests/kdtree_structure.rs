@@ -406,7 +406,8 @@ fn stackless_dfs_array_has_skip_pointers_and_boxes() {
     )
     .unwrap();
     assert!(t.dfs_nodes().is_empty(), "not built unless asked for");
-    t.set_query_options(Traversal::Iterative, ShadowTraversal::Stackless, false);
+    t.set_query_options(Traversal::Iterative, ShadowTraversal::Stackless, false)
+        .unwrap();
     let dfs = t.dfs_nodes().to_vec();
     let l = t.layout();
     assert_eq!(dfs.len(), l.len());
@@ -488,7 +489,8 @@ fn counters_and_mailboxing() {
     let rays = rays(&scene, 1000, 42);
     let mut totals = Vec::new();
     for mailbox in [false, true] {
-        t.set_query_options(Traversal::Iterative, ShadowTraversal::Stack, mailbox);
+        t.set_query_options(Traversal::Iterative, ShadowTraversal::Stack, mailbox)
+            .unwrap();
         let mut sum = Counts::default();
         for r in &rays {
             let mut c = Counts::default();
@@ -608,6 +610,7 @@ fn params_round_trip_through_json() {
         "kdtree",
         "kdtree:preset=notes,layout=wide,kernel=mt,max_depth=12",
         "kdtree:split=median,mailbox=true,shadow=stackless",
+        "kdtree:traversal=quad,shadow=quad",
     ] {
         let acc = build_spec(&spec.parse().unwrap(), scene.clone()).unwrap();
         let json = acc.params();

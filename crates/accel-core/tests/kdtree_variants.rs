@@ -252,6 +252,8 @@ fn registry_specs_against_registry_bruteforce() {
             "kdtree:preset=notes,layout=wide,traversal=recursive",
             "kdtree:build=naive,shadow=stackless,mailbox=true",
             "kdtree:preset=naive,axis=round_robin,perfect=false,layout=wide,shadow=stackless",
+            "kdtree:traversal=quad,shadow=quad",
+            "kdtree:layout=wide,traversal=quad,shadow=quad,mailbox=true",
         ] {
             let spec = format!(
                 "{spec}{}kernel={kernel}",

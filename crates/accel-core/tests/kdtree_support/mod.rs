@@ -282,8 +282,9 @@ pub fn check_all_queries<K: Kernel, L: KdLayout>(
         for (traversal, shadow) in [
             (Traversal::Iterative, ShadowTraversal::Stack),
             (Traversal::Recursive, ShadowTraversal::Stackless),
+            (Traversal::Quad, ShadowTraversal::Quad),
         ] {
-            tree.set_query_options(traversal, shadow, mailbox);
+            tree.set_query_options(traversal, shadow, mailbox).unwrap();
             for (i, (ray, want)) in rays.iter().zip(truth).enumerate() {
                 let mut c = Counts::default();
                 let got = tree.intersect(ray, &mut c);

@@ -18,6 +18,7 @@ pub mod flatten;
 pub mod naive;
 pub mod node;
 pub mod params;
+pub mod quad;
 pub mod sah;
 pub mod stats;
 pub mod traverse;
@@ -68,6 +69,8 @@ pub struct KdTree<K: Kernel, L: KdLayout> {
     /// The references' triangles, four to a pack (see [`flatten`]).
     pub(crate) packs: Vec<crate::kernel::Tri4>,
     pub(crate) dfs: Vec<DfsNode>,
+    /// The 4-ary node array (empty unless `traversal=quad` or `shadow=quad` asks for it).
+    pub(crate) quad: quad::QuadTree,
     pub(crate) root: Aabb,
     /// Fat width of the root box ([`crate::conservative::fat_width`]): the root clip and the
     /// stackless traversal's boxes are enlarged by it.
@@ -158,6 +161,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             ref_ids: f.ref_ids,
             packs: f.packs,
             dfs: Vec::new(),
+            quad: quad::QuadTree::default(),
             root,
             fat: crate::conservative::fat_width(&root),
             coord_max: root.min.abs().max(root.max.abs()).max_element(),
@@ -168,23 +172,32 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         if params.shadow == ShadowTraversal::Stackless {
             t.dfs = t.make_dfs();
         }
+        if params.traversal == Traversal::Quad || params.shadow == ShadowTraversal::Quad {
+            t.quad = quad::QuadTree::build(&t.layout)?;
+        }
         Ok(t)
     }
 
     /// Change the query options (closest-hit traversal, any-hit traversal, mailboxing) without
-    /// rebuilding; builds the stackless DFS array when first needed.
+    /// rebuilding; builds the stackless DFS array or the 4-ary node array when first needed
+    /// (fails only if the tree is too large for the 4-ary slots).
     pub fn set_query_options(
         &mut self,
         traversal: Traversal,
         shadow: ShadowTraversal,
         mailbox: bool,
-    ) {
+    ) -> Result<(), BuildError> {
         self.params.traversal = traversal;
         self.params.shadow = shadow;
         self.params.mailbox = mailbox;
         if shadow == ShadowTraversal::Stackless && self.dfs.is_empty() {
             self.dfs = self.make_dfs();
         }
+        let wants_quad = traversal == Traversal::Quad || shadow == ShadowTraversal::Quad;
+        if wants_quad && self.quad.nodes.is_empty() && !self.layout.is_empty() {
+            self.quad = quad::QuadTree::build(&self.layout)?;
+        }
+        Ok(())
     }
 
     pub(crate) fn make_dfs(&self) -> Vec<DfsNode> {
@@ -281,6 +294,8 @@ impl<K: Kernel, L: KdLayout> Accel for KdTree<K, L> {
             (Traversal::Iterative, true) => self.closest_iterative::<true, C>(ray, c),
             (Traversal::Recursive, false) => self.closest_recursive::<false, C>(ray, c),
             (Traversal::Recursive, true) => self.closest_recursive::<true, C>(ray, c),
+            (Traversal::Quad, false) => self.closest_quad::<false, C>(ray, c),
+            (Traversal::Quad, true) => self.closest_quad::<true, C>(ray, c),
         }
     }
 
@@ -291,6 +306,8 @@ impl<K: Kernel, L: KdLayout> Accel for KdTree<K, L> {
             (ShadowTraversal::Stack, true) => self.any_stack::<true, C>(ray, c),
             (ShadowTraversal::Stackless, false) => self.any_stackless::<false, C>(ray, c),
             (ShadowTraversal::Stackless, true) => self.any_stackless::<true, C>(ray, c),
+            (ShadowTraversal::Quad, false) => self.any_quad::<false, C>(ray, c),
+            (ShadowTraversal::Quad, true) => self.any_quad::<true, C>(ray, c),
         }
     }
 

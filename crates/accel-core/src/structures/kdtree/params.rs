@@ -84,6 +84,8 @@ pub enum Traversal {
     Recursive,
     /// The same, iterative with an explicit stack.
     Iterative,
+    /// Two levels per step: 4-ary nodes with three planes ([`super::quad`]).
+    Quad,
 }
 
 /// Any-hit (shadow ray) traversal.
@@ -94,6 +96,8 @@ pub enum ShadowTraversal {
     Stack,
     /// The notes' 1999 stackless DFS traversal with skip pointers and per-node boxes.
     Stackless,
+    /// Two levels per step: 4-ary nodes with three planes ([`super::quad`]).
+    Quad,
 }
 
 /// All kd-tree parameters; every field is settable as `key=value` in a spec.
@@ -306,8 +310,8 @@ impl ParamSet for KdParams {
         ("arch", "true|false (architecture rule)"),
         ("lookahead", "true|false"),
         ("layout", "compact|wide"),
-        ("traversal", "recursive|iterative"),
-        ("shadow", "stack|stackless"),
+        ("traversal", "recursive|iterative|quad"),
+        ("shadow", "stack|stackless|quad"),
         ("mailbox", "true|false"),
         ("kernel", "mt|watertight"),
         (
@@ -418,6 +422,7 @@ impl ParamSet for KdParams {
                     &[
                         ("recursive", Traversal::Recursive),
                         ("iterative", Traversal::Iterative),
+                        ("quad", Traversal::Quad),
                     ],
                 )?
             }
@@ -427,6 +432,7 @@ impl ParamSet for KdParams {
                     &[
                         ("stack", ShadowTraversal::Stack),
                         ("stackless", ShadowTraversal::Stackless),
+                        ("quad", ShadowTraversal::Quad),
                     ],
                 )?
             }

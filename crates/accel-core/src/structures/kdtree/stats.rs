@@ -37,6 +37,8 @@ pub struct KdStats {
     pub reference_bytes: u64,
     /// Bytes of the stackless DFS array (0 unless built).
     pub dfs_bytes: u64,
+    /// Bytes of the 4-ary node array of `traversal=quad` / `shadow=quad` (0 unless built).
+    pub quad_bytes: u64,
     /// Inner nodes whose split is stored as the nearest representable value (0 for the naive build).
     pub inexact_splits: u64,
 }
@@ -49,7 +51,7 @@ impl KdStats {
             leaves: self.leaves,
             empty_leaves: self.empty_leaves,
             references: self.references,
-            bytes: self.node_bytes + self.reference_bytes + self.dfs_bytes,
+            bytes: self.node_bytes + self.reference_bytes + self.dfs_bytes + self.quad_bytes,
             max_depth: self.max_depth,
             mean_leaf_depth: self.mean_leaf_depth,
             sah_cost: self.sah_cost,
@@ -92,6 +94,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
                 + self.packs.len() * std::mem::size_of::<crate::kernel::Tri4>())
                 as u64,
             dfs_bytes: (self.dfs.len() * std::mem::size_of::<super::DfsNode>()) as u64,
+            quad_bytes: self.quad.bytes(),
             inexact_splits: self.inexact_splits as u64,
             ..KdStats::default()
         };
@@ -282,6 +285,11 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             return Err(
                 "stackless DFS array does not match the tree's boxes and subtree ends".into(),
             );
+        }
+        if !self.quad.nodes.is_empty()
+            && super::quad::QuadTree::build(&self.layout).ok().as_ref() != Some(&self.quad)
+        {
+            return Err("4-ary node array does not match the binary tree".into());
         }
         // Coverage: descend with every triangle through the cells it touches.
         for (id, tri) in soup.iter().enumerate() {

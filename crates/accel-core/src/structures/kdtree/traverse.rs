@@ -87,16 +87,18 @@ use glam::Vec3;
 pub use crate::conservative::{KAPPA, KAPPA_ABS};
 
 /// Per-ray data.
-struct RayCtx<P> {
-    pre: P,
+pub(super) struct RayCtx<P> {
+    pub(super) pre: P,
     org: [f32; 3],
-    inv: [f32; 3],
+    pub(super) inv: [f32; 3],
     /// Per axis, the offsets `c` with which `(split + c)·inv` is where the ray enters (`enter`)
     /// and leaves (`exit`) the slab of half-width [`RayCtx::half_width`] around plane `split`:
     /// `−o − D` and `−o + D`, swapped for a negative direction component (`-0.0` included).
-    enter: [f32; 3],
-    exit: [f32; 3],
-    neg: [bool; 3],
+    pub(super) enter: [f32; 3],
+    pub(super) exit: [f32; 3],
+    pub(super) neg: [bool; 3],
+    /// `neg` as bits (bit `a` for axis `a`), for the 4-ary step's index arithmetic.
+    pub(super) negbits: u32,
     t_min: f32,
     t_max: f32,
     /// Absolute part of the margin: κ_abs·L/|d|∞ (0 with `exact=false`).
@@ -111,13 +113,13 @@ struct RayCtx<P> {
 impl<P> RayCtx<P> {
     /// Margin of early termination around distance `t`.
     #[inline(always)]
-    fn margin(&self, t: f32) -> f32 {
+    pub(super) fn margin(&self, t: f32) -> f32 {
         self.slack + self.kappa * t.abs()
     }
 
     /// Margin of a near/far decision within the interval `[tn, tf]` (finite after the root clip).
     #[inline(always)]
-    fn node_margin(&self, tn: f32, tf: f32) -> f32 {
+    pub(super) fn node_margin(&self, tn: f32, tf: f32) -> f32 {
         self.slack + self.kappa * max_or(tn.abs(), tf.abs())
     }
 
@@ -211,7 +213,7 @@ impl<P> RayCtx<P> {
 /// `a` if `a < b`, else `b` — so `b` when `a` is NaN. One `minss` on x86, where `f32::min` spends
 /// a few more instructions on NaN either side; the traversal only ever has a NaN in `a`.
 #[inline(always)]
-fn min_or(a: f32, b: f32) -> f32 {
+pub(super) fn min_or(a: f32, b: f32) -> f32 {
     if a < b {
         a
     } else {
@@ -221,7 +223,7 @@ fn min_or(a: f32, b: f32) -> f32 {
 
 /// `a` if `a > b`, else `b` — so `b` when `a` is NaN (see [`min_or`]).
 #[inline(always)]
-fn max_or(a: f32, b: f32) -> f32 {
+pub(super) fn max_or(a: f32, b: f32) -> f32 {
     if a > b {
         a
     } else {
@@ -309,7 +311,7 @@ fn direction_signs(d: Vec3) -> [bool; 3] {
 
 impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     #[inline(always)]
-    fn ray_ctx(&self, ray: &Ray) -> RayCtx<K::Pre> {
+    pub(super) fn ray_ctx(&self, ray: &Ray) -> RayCtx<K::Pre> {
         let inv = ray.dir.recip().to_array();
         let o = ray.org.to_array();
         let neg = direction_signs(ray.dir);
@@ -336,6 +338,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             enter: std::array::from_fn(|a| pick(a, &lo, &hi)),
             exit: std::array::from_fn(|a| pick(a, &hi, &lo)),
             neg,
+            negbits: neg[0] as u32 | (neg[1] as u32) << 1 | (neg[2] as u32) << 2,
             t_min: ray.t_min,
             t_max: ray.t_max,
             slack: if exact { slack } else { 0.0 },
@@ -346,7 +349,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
 
     /// The widened, root-clipped traversal interval.
     #[inline(always)]
-    fn root_interval(&self, ctx: &RayCtx<K::Pre>) -> Option<(f32, f32)> {
+    pub(super) fn root_interval(&self, ctx: &RayCtx<K::Pre>) -> Option<(f32, f32)> {
         let (lo, hi) = if self.params.exact {
             (
                 ctx.t_min - ctx.margin(ctx.t_min),
@@ -428,7 +431,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     }
 
     #[inline(always)]
-    fn leaf_closest<const MB: bool, C: Counters>(
+    pub(super) fn leaf_closest<const MB: bool, C: Counters>(
         &self,
         ctx: &RayCtx<K::Pre>,
         count: u32,
@@ -485,7 +488,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     }
 
     #[inline(always)]
-    fn leaf_any<const MB: bool, C: Counters>(
+    pub(super) fn leaf_any<const MB: bool, C: Counters>(
         &self,
         ctx: &RayCtx<K::Pre>,
         count: u32,
