@@ -64,6 +64,8 @@ pub fn default_accels() -> Vec<String> {
             out.push(s.name.to_string());
         }
     }
+    // The kd-tree's 4-ary traversal (its own decision code, held to the exact contract).
+    out.push("kdtree:traversal=quad,shadow=quad".to_string());
     // The plain float kd-tree traversal, whose mismatches are the price of exactness.
     out.push("kdtree:exact=false".to_string());
     out
