@@ -218,21 +218,22 @@ impl Kernel for MollerTrumbore {
 /// unless the exact hit lies within that bound of the interval's end.
 #[inline]
 pub fn plane_t(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<f32> {
-    plane_t_normal(tri, org, dir).map(|(t, _)| t as f32)
+    let v = tri.map(|x| x.as_dvec3());
+    plane_t_normal(&v, org.as_dvec3(), dir.as_dvec3()).map(|(t, _)| t as f32)
 }
 
-/// [`plane_t`] before its rounding to f32, and the f64 normal `(v1 − v0) × (v2 − v0)` it used.
+/// [`plane_t`] before its rounding to f32, and the f64 normal `(v1 − v0) × (v2 − v0)` it used, from
+/// the vertices, origin and direction already widened to f64 (exactly).
 #[inline]
-fn plane_t_normal(tri: &[Vec3; 3], org: Vec3, dir: Vec3) -> Option<(f64, DVec3)> {
-    let v0 = tri[0].as_dvec3();
-    let e1 = tri[1].as_dvec3() - v0;
-    let e2 = tri[2].as_dvec3() - v0;
+fn plane_t_normal(v: &[DVec3; 3], o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
+    let e1 = v[1] - v[0];
+    let e2 = v[2] - v[0];
     let n = e1.cross(e2);
-    let den = n.dot(dir.as_dvec3());
+    let den = n.dot(d);
     if den == 0.0 || !den.is_finite() {
         return None;
     }
-    let t = n.dot(v0 - org.as_dvec3()) / den;
+    let t = n.dot(v[0] - o) / den;
     (t as f32).is_finite().then_some((t, n))
 }
 
@@ -273,7 +274,9 @@ pub fn plane_hit(
     t_min: f32,
     t_max: f32,
 ) -> Option<f32> {
-    let (t64, n) = plane_t_normal(tri, org, dir)?;
+    let v = tri.map(|x| x.as_dvec3());
+    let (o, d) = (org.as_dvec3(), dir.as_dvec3());
+    let (t64, n) = plane_t_normal(&v, o, d)?;
     if !(t64 >= span[0] as f64 && t64 <= span[1] as f64) {
         return None;
     }
@@ -281,9 +284,7 @@ pub fn plane_hit(
     if !(t >= t_min && t <= t_max) {
         return None;
     }
-    let o = org.as_dvec3();
-    let p = o + dir.as_dvec3() * t as f64;
-    let v = tri.map(|x| x.as_dvec3());
+    let p = o + d * t as f64;
     // The distance from p to the closed triangle: 0 if p is inside every edge, else the distance
     // to the nearest edge segment it lies outside of (the nearest point of a triangle to an
     // outside point is on such an edge). Distances to the edge *lines* would not do: beyond the
