@@ -271,6 +271,45 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         len + k0 as usize
     }
 
+    /// The quad traversal from the root over the ray's root interval: pops entries (skipping
+    /// those `v` says to skip), steps inner nodes, hands leaves to `v`; stops when `v` does.
+    #[inline(always)]
+    fn walk_quad<V: QuadVisitor<K::Pre>, C: Counters>(
+        &self,
+        ctx: &RayCtx<K::Pre>,
+        v: &mut V,
+        c: &mut C,
+    ) {
+        let Some((tn, tf)) = self.root_interval(ctx) else {
+            return;
+        };
+        if self.quad.root == EMPTY {
+            return;
+        }
+        let mut items = new_stack();
+        items[0].write((self.quad.root, tn, tf));
+        let mut len = 1;
+        while len > 0 {
+            len -= 1;
+            // SAFETY: every entry below the top was written before the top passed it.
+            let (slot, a, b) = unsafe { items[len & STACK_MASK].assume_init() };
+            if v.skip(ctx, a) {
+                continue;
+            }
+            if slot & LEAF != 0 {
+                if let NodeView::Leaf { count, index } = self.layout.view(slot & !LEAF) {
+                    if v.leaf(self, ctx, count, index, c) {
+                        return;
+                    }
+                }
+            } else {
+                c.node();
+                let q = &self.quad.nodes[slot as usize];
+                len = self.quad_step(ctx, q, a, b, &mut items, len);
+            }
+        }
+    }
+
     /// Closest hit, two levels per step ([`QuadTree`]).
     pub(crate) fn closest_quad<const MB: bool, C: Counters>(
         &self,
@@ -278,66 +317,91 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         c: &mut C,
     ) -> Option<Hit> {
         let ctx = self.ray_ctx(ray);
-        let (tn, tf) = self.root_interval(&ctx)?;
-        if self.quad.root == EMPTY {
-            return None;
-        }
-        let mut best = Best::none(ray.t_max);
-        let mut mb = Mailbox::<MB>::new();
-        let mut items = new_stack();
-        items[0].write((self.quad.root, tn, tf));
-        let mut len = 1;
-        while len > 0 {
-            len -= 1;
-            // SAFETY: every entry below the top was written before the top passed it.
-            let (slot, a, b) = unsafe { items[len & STACK_MASK].assume_init() };
-            // Early ray termination, for every popped entry (see the binary iterative traversal).
-            if best.t + ctx.margin(best.t) < a {
-                continue;
-            }
-            if slot & LEAF != 0 {
-                if let NodeView::Leaf { count, index } = self.layout.view(slot & !LEAF) {
-                    self.leaf_closest(&ctx, count, index, &mut best, &mut mb, c);
-                }
-            } else {
-                c.node();
-                let q = &self.quad.nodes[slot as usize];
-                len = self.quad_step(&ctx, q, a, b, &mut items, len);
-            }
-        }
-        best.hit()
+        let mut v = Closest {
+            best: Best::none(ray.t_max),
+            mb: Mailbox::<MB>::new(),
+        };
+        self.walk_quad(&ctx, &mut v, c);
+        v.best.hit()
     }
 
     /// Any hit, two levels per step ([`QuadTree`]).
     pub(crate) fn any_quad<const MB: bool, C: Counters>(&self, ray: &Ray, c: &mut C) -> bool {
         let ctx = self.ray_ctx(ray);
-        let Some((tn, tf)) = self.root_interval(&ctx) else {
-            return false;
+        let mut v = AnyHit {
+            mb: Mailbox::<MB>::new(),
+            hit: false,
         };
-        if self.quad.root == EMPTY {
-            return false;
-        }
-        let mut mb = Mailbox::<MB>::new();
-        let mut items = new_stack();
-        items[0].write((self.quad.root, tn, tf));
-        let mut len = 1;
-        while len > 0 {
-            len -= 1;
-            // SAFETY: every entry below the top was written before the top passed it.
-            let (slot, a, b) = unsafe { items[len & STACK_MASK].assume_init() };
-            if slot & LEAF != 0 {
-                if let NodeView::Leaf { count, index } = self.layout.view(slot & !LEAF) {
-                    if self.leaf_any(&ctx, count, index, &mut mb, c) {
-                        return true;
-                    }
-                }
-            } else {
-                c.node();
-                let q = &self.quad.nodes[slot as usize];
-                len = self.quad_step(&ctx, q, a, b, &mut items, len);
-            }
-        }
+        self.walk_quad(&ctx, &mut v, c);
+        v.hit
+    }
+}
+
+/// What the quad walk does with popped entries and leaves: closest hit or any hit.
+trait QuadVisitor<P> {
+    /// Whether a popped entry starting at `a` can be skipped.
+    fn skip(&self, ctx: &RayCtx<P>, a: f32) -> bool;
+    /// Test a leaf; `true` stops the walk.
+    fn leaf<K: Kernel<Pre = P>, L: KdLayout, C: Counters>(
+        &mut self,
+        tree: &KdTree<K, L>,
+        ctx: &RayCtx<P>,
+        count: u32,
+        index: u32,
+        c: &mut C,
+    ) -> bool;
+}
+
+/// Closest-hit state: the best hit so far and the mailbox.
+struct Closest<const MB: bool> {
+    best: Best,
+    mb: Mailbox<MB>,
+}
+
+impl<P, const MB: bool> QuadVisitor<P> for Closest<MB> {
+    /// Early ray termination, for every popped entry (see the binary iterative traversal).
+    #[inline(always)]
+    fn skip(&self, ctx: &RayCtx<P>, a: f32) -> bool {
+        self.best.t + ctx.margin(self.best.t) < a
+    }
+
+    #[inline(always)]
+    fn leaf<K: Kernel<Pre = P>, L: KdLayout, C: Counters>(
+        &mut self,
+        tree: &KdTree<K, L>,
+        ctx: &RayCtx<P>,
+        count: u32,
+        index: u32,
+        c: &mut C,
+    ) -> bool {
+        tree.leaf_closest(ctx, count, index, &mut self.best, &mut self.mb, c);
         false
+    }
+}
+
+/// Any-hit state: the mailbox and whether a hit was found.
+struct AnyHit<const MB: bool> {
+    mb: Mailbox<MB>,
+    hit: bool,
+}
+
+impl<P, const MB: bool> QuadVisitor<P> for AnyHit<MB> {
+    #[inline(always)]
+    fn skip(&self, _: &RayCtx<P>, _: f32) -> bool {
+        false
+    }
+
+    #[inline(always)]
+    fn leaf<K: Kernel<Pre = P>, L: KdLayout, C: Counters>(
+        &mut self,
+        tree: &KdTree<K, L>,
+        ctx: &RayCtx<P>,
+        count: u32,
+        index: u32,
+        c: &mut C,
+    ) -> bool {
+        self.hit = tree.leaf_any(ctx, count, index, &mut self.mb, c);
+        self.hit
     }
 }
 
