@@ -197,6 +197,8 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     /// far child is not kept (`t_enter > hi`); "far only" (`t_exit < lo`) gives `t_enter < tn`,
     /// so the far child's start is `tn` and the near child is not kept. NaN crossings keep both
     /// with full intervals, as in the binary step.
+    // `!(x < y)` on purpose: a NaN crossing keeps the child, as in the binary step.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     #[inline(always)]
     fn quad_children(
         &self,
