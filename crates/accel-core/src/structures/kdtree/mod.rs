@@ -2,7 +2,8 @@
 //!
 //! Builders (naive, SAH variants) produce a layout-independent [`BuildNode`] tree; it is then
 //! flattened into the node array of the chosen layout ([`node`]: the notes' 8-byte node or a naive
-//! wide node), which the traversals ([`traverse`]) read. [`KdTree`] ties it together and
+//! wide node), which the traversals ([`traverse`]; two levels per step over a 4-ary array built
+//! from it: [`quad`]) read. [`KdTree`] ties it together and
 //! implements [`Accel`] and [`Build`]; [`stats`] has the statistics and `validate()`.
 //!
 //! Contract for builders: the root cell is `scene.bounds()`; leaf lists are ascending primitive
