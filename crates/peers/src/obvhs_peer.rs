@@ -109,6 +109,9 @@ pub struct Obvhs {
     tris: Vec<Triangle>,
     ours: Vec<[accel_core::Vec3; 3]>,
     tree: Option<Tree>,
+    /// The statistics, computed on the first `stats()` call (obvhs's validation walk is a full
+    /// pass over the tree).
+    stats: std::sync::OnceLock<BuildStats>,
 }
 
 fn v3a(v: accel_core::Vec3) -> Vec3A {
@@ -153,11 +156,53 @@ impl Build for Obvhs {
             tris,
             ours,
             tree,
+            stats: std::sync::OnceLock::new(),
         })
     }
 }
 
 impl Obvhs {
+    /// The build statistics: node and index arrays of either layout, leaves and depth from obvhs's
+    /// own validation walk.
+    fn compute_stats(&self) -> BuildStats {
+        let tri_bytes = std::mem::size_of_val(self.tris.as_slice()) as u64;
+        let of = |nodes: usize, node_bytes: usize, indices: &[u32], leaves: usize, depth: u32| {
+            BuildStats {
+                nodes: nodes as u64,
+                leaves: leaves as u64,
+                references: indices.len() as u64,
+                bytes: (node_bytes + std::mem::size_of_val(indices)) as u64 + tri_bytes,
+                max_depth: depth,
+                ..BuildStats::default()
+            }
+        };
+        match &self.tree {
+            None => BuildStats::default(),
+            Some(Tree::Cw(b)) => {
+                let v = b.validate(&self.tris, false);
+                let nb = std::mem::size_of_val(b.nodes.as_slice());
+                of(
+                    b.nodes.len(),
+                    nb,
+                    &b.primitive_indices,
+                    v.leaf_count,
+                    v.max_depth,
+                )
+            }
+            Some(Tree::Two(b)) => {
+                let v = b.validate(&self.tris, false, false);
+                let nb = std::mem::size_of_val(b.nodes.as_slice());
+                of(
+                    b.nodes.len(),
+                    nb,
+                    &b.primitive_indices,
+                    v.leaf_count,
+                    v.max_depth,
+                )
+            }
+        }
+    }
+
     /// Barycentrics of the hit on triangle `prim` at `t` (obvhs returns only t): our Möller–Trumbore
     /// over the whole line, 0 when it disagrees.
     fn uv(&self, ray: &Ray, prim: u32) -> (f32, f32) {
@@ -226,43 +271,7 @@ impl Accel for Obvhs {
         }
     }
     fn stats(&self) -> BuildStats {
-        let tri_bytes = std::mem::size_of_val(self.tris.as_slice()) as u64;
-        // Nodes and index array of either layout, leaves and depth from obvhs's own validation walk.
-        let of = |nodes: usize, node_bytes: usize, indices: &[u32], leaves: usize, depth: u32| {
-            BuildStats {
-                nodes: nodes as u64,
-                leaves: leaves as u64,
-                references: indices.len() as u64,
-                bytes: (node_bytes + std::mem::size_of_val(indices)) as u64 + tri_bytes,
-                max_depth: depth,
-                ..BuildStats::default()
-            }
-        };
-        match &self.tree {
-            None => BuildStats::default(),
-            Some(Tree::Cw(b)) => {
-                let v = b.validate(&self.tris, false);
-                let nb = std::mem::size_of_val(b.nodes.as_slice());
-                of(
-                    b.nodes.len(),
-                    nb,
-                    &b.primitive_indices,
-                    v.leaf_count,
-                    v.max_depth,
-                )
-            }
-            Some(Tree::Two(b)) => {
-                let v = b.validate(&self.tris, false, false);
-                let nb = std::mem::size_of_val(b.nodes.as_slice());
-                of(
-                    b.nodes.len(),
-                    nb,
-                    &b.primitive_indices,
-                    v.leaf_count,
-                    v.max_depth,
-                )
-            }
-        }
+        self.stats.get_or_init(|| self.compute_stats()).clone()
     }
     fn validate(&self) -> Result<(), String> {
         // obvhs's own validation asserts (panics) on a violation: report it as the first violation.
