@@ -7,19 +7,13 @@
 //! The tests that need libembree3 skip visibly without it, unless `ACCEL_BENCH_REQUIRE_EMBREE3`
 //! is set (CI), where its absence fails them.
 
+mod common;
+use common::bench_env as bench;
+
 use serde_json::Value;
-use std::process::{Command, Output};
+use std::process::Output;
 
 const MISSING: &str = "/nonexistent/embree3/libembree3.so.3";
-
-fn bench(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_accel-bench"));
-    c.args(args);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().expect("run accel-bench")
-}
 
 fn ok(out: &Output, what: &str) {
     assert!(

@@ -1,21 +1,10 @@
 //! `validate --exact` and `run --exact` end to end: the exact reference's comparison and the error
 //! figures of the structure and of both Embree modes land in the JSON, and `report` draws them.
 
-use serde_json::Value;
-use std::process::Command;
+mod common;
+use common::bench_ok as bench;
 
-fn bench(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_accel-bench"))
-        .args(args)
-        .output()
-        .expect("run accel-bench");
-    assert!(
-        out.status.success(),
-        "accel-bench {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+use serde_json::Value;
 
 fn json(path: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

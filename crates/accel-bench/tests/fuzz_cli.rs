@@ -1,14 +1,8 @@
 //! `accel-bench fuzz` and `replay` from the outside: exit codes, determinism, the summary file
 //! and repro round trips.
 
-use std::process::{Command, Output};
-
-fn bench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_accel-bench"))
-        .args(args)
-        .output()
-        .expect("running accel-bench")
-}
+mod common;
+use common::bench;
 
 fn summary(dir: &std::path::Path, seed: u64) -> serde_json::Value {
     let p = dir.join(format!("summary-s{seed}.json"));

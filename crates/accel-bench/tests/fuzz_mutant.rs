@@ -5,15 +5,10 @@
 //! triangles, where the default `fast` preset makes one leaf (no plane, so nothing for the mutant
 //! to get wrong) and the shrinker could not go below about six triangles.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
+use common::bench;
 
-fn bench(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_accel-bench"))
-        .args(args)
-        .output()
-        .expect("running accel-bench")
-}
+use std::path::Path;
 
 #[test]
 fn fuzz_catches_and_shrinks_the_kdtree_mutant() {

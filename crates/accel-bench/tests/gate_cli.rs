@@ -2,9 +2,10 @@
 //! with the right figure and exit code 1, an unchanged run passes with 0, improvements pass, bad
 //! or mismatched input gives 2, and `--update` accepts a change.
 
+mod common;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 struct Gate {
     dir: tempfile::TempDir,
@@ -13,10 +14,7 @@ struct Gate {
 }
 
 fn bench(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_accel-bench"))
-        .args(args)
-        .output()
-        .expect("accel-bench runs");
+    let o = common::bench(args);
     (
         o.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&o.stdout).into_owned(),

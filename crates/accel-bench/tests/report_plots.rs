@@ -3,22 +3,11 @@
 //! each PNG decoding at the expected size, every link of index.html resolving; `--compare`; and a
 //! results file of schema version 1 (no all-threads timings, heatmaps or scaling fits).
 
+mod common;
+use common::bench_ok as bench;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bench(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_accel-bench"))
-        .args(args)
-        .output()
-        .expect("run accel-bench");
-    assert!(
-        out.status.success(),
-        "accel-bench {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

@@ -2,22 +2,11 @@
 //! and `total_seconds_cold`, Embree's records per count, and `report`'s break-even plot (drawn only
 //! when a scene × ray kind was run at two or more counts).
 
+mod common;
+use common::bench_ok as bench;
+
 use serde_json::Value;
 use std::path::Path;
-use std::process::Command;
-
-fn bench(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_accel-bench"))
-        .args(args)
-        .output()
-        .expect("run accel-bench");
-    assert!(
-        out.status.success(),
-        "accel-bench {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

@@ -2,26 +2,14 @@
 //! `--resume` after an interrupted run equals an uninterrupted one, `merge` refuses mismatched
 //! files, and budgets turn into skipped records with their figures while the run goes on.
 
+mod common;
+use common::bench_env as bench_output;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bench_output(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_accel-bench"));
-    c.args(args);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().expect("accel-bench runs")
-}
 
 fn bench(args: &[&str]) {
-    let o = bench_output(args, &[]);
-    assert!(
-        o.status.success(),
-        "accel-bench {args:?} failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::bench_ok(args);
 }
 
 fn json(path: &Path) -> Value {
