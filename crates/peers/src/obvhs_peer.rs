@@ -166,22 +166,12 @@ impl Obvhs {
     /// own validation walk.
     fn compute_stats(&self) -> BuildStats {
         let tri_bytes = std::mem::size_of_val(self.tris.as_slice()) as u64;
-        let of = |nodes: usize, node_bytes: usize, indices: &[u32], leaves: usize, depth: u32| {
-            BuildStats {
-                nodes: nodes as u64,
-                leaves: leaves as u64,
-                references: indices.len() as u64,
-                bytes: (node_bytes + std::mem::size_of_val(indices)) as u64 + tri_bytes,
-                max_depth: depth,
-                ..BuildStats::default()
-            }
-        };
-        match &self.tree {
-            None => BuildStats::default(),
+        let (nodes, node_bytes, indices, leaves, depth) = match &self.tree {
+            None => return BuildStats::default(),
             Some(Tree::Cw(b)) => {
                 let v = b.validate(&self.tris, false);
                 let nb = std::mem::size_of_val(b.nodes.as_slice());
-                of(
+                (
                     b.nodes.len(),
                     nb,
                     &b.primitive_indices,
@@ -192,7 +182,7 @@ impl Obvhs {
             Some(Tree::Two(b)) => {
                 let v = b.validate(&self.tris, false, false);
                 let nb = std::mem::size_of_val(b.nodes.as_slice());
-                of(
+                (
                     b.nodes.len(),
                     nb,
                     &b.primitive_indices,
@@ -200,6 +190,14 @@ impl Obvhs {
                     v.max_depth,
                 )
             }
+        };
+        BuildStats {
+            nodes: nodes as u64,
+            leaves: leaves as u64,
+            references: indices.len() as u64,
+            bytes: (node_bytes + std::mem::size_of_val(indices.as_slice())) as u64 + tri_bytes,
+            max_depth: depth,
+            ..BuildStats::default()
         }
     }
 
