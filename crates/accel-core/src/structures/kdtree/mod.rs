@@ -170,12 +170,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             inexact_splits: f.inexact,
             _k: PhantomData,
         };
-        if params.shadow == ShadowTraversal::Stackless {
-            t.dfs = t.make_dfs();
-        }
-        if params.traversal == Traversal::Quad || params.shadow == ShadowTraversal::Quad {
-            t.quad = quad::QuadTree::build(&t.layout)?;
-        }
+        t.build_query_arrays()?;
         Ok(t)
     }
 
@@ -191,11 +186,19 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         self.params.traversal = traversal;
         self.params.shadow = shadow;
         self.params.mailbox = mailbox;
-        if shadow == ShadowTraversal::Stackless && self.dfs.is_empty() {
+        self.build_query_arrays()
+    }
+
+    /// Build the arrays the query options ask for and the tree does not have yet: the stackless
+    /// DFS array for `shadow=stackless`, the 4-ary node array for `traversal=quad` or
+    /// `shadow=quad` (rebuilt only when it has no node, which for a one-leaf tree is free).
+    fn build_query_arrays(&mut self) -> Result<(), BuildError> {
+        if self.params.shadow == ShadowTraversal::Stackless && self.dfs.is_empty() {
             self.dfs = self.make_dfs();
         }
-        let wants_quad = traversal == Traversal::Quad || shadow == ShadowTraversal::Quad;
-        if wants_quad && self.quad.nodes.is_empty() && !self.layout.is_empty() {
+        let wants_quad =
+            self.params.traversal == Traversal::Quad || self.params.shadow == ShadowTraversal::Quad;
+        if wants_quad && self.quad.nodes.is_empty() {
             self.quad = quad::QuadTree::build(&self.layout)?;
         }
         Ok(())

@@ -69,8 +69,9 @@ impl QuadNode {
     }
 }
 
-/// The 4-ary node array over a binary kd-tree's node array, and the slot of its root.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// The 4-ary node array over a binary kd-tree's node array, and the slot of its root (the
+/// default is the empty tree).
+#[derive(Clone, Debug, PartialEq)]
 pub struct QuadTree {
     /// The nodes; the root is `nodes[0]` unless [`QuadTree::root`] is a leaf slot.
     pub nodes: Vec<QuadNode>,
@@ -78,6 +79,16 @@ pub struct QuadTree {
     pub root: u32,
     /// Quad levels of the deepest leaf (at most half the binary depth, rounded up).
     pub depth: u32,
+}
+
+impl Default for QuadTree {
+    fn default() -> Self {
+        QuadTree {
+            nodes: Vec::new(),
+            root: EMPTY,
+            depth: 0,
+        }
+    }
 }
 
 /// Entries of the quad traversal's stack: each step leaves at most three more pending, a path has
@@ -100,7 +111,6 @@ impl QuadTree {
         }
         let mut q = QuadTree::default();
         if layout.is_empty() {
-            q.root = EMPTY;
             return Ok(q);
         }
         q.root = q.slot(layout, 0, 1);
@@ -187,8 +197,9 @@ fn new_stack() -> [MaybeUninit<Entry>; STACK_MASK + 1] {
 }
 
 impl<K: Kernel, L: KdLayout> KdTree<K, L> {
-    /// One 4-ary step at quad node `q` over `[tn, tf]`: the visited, non-empty grandchildren with
-    /// their intervals go on the stack, the nearest on top. No branch: the binary step's three
+    /// One 4-ary step at quad node `q` over `[tn, tf]` (`bits`: the direction's signs, bit `a` set
+    /// for a negative component along axis `a`): the visited, non-empty grandchildren with their
+    /// intervals, near to far, each with whether it is kept. No branch: the binary step's three
     /// cases are one formula (see below), and every grandchild is written, kept or not.
     ///
     /// Why one formula is the binary step: with `t_enter ≤ t_exit` (the offsets are ordered for
@@ -204,11 +215,12 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         &self,
         ctx: &RayCtx<K::Pre>,
         q: &QuadNode,
+        bits: usize,
         tn: f32,
         tf: f32,
     ) -> [(Entry, bool); 4] {
         let m = ctx.node_margin(tn, tf);
-        let (axes, bits) = (q.axes as usize, ctx.negbits as usize);
+        let axes = q.axes as usize;
         // Plane 0, then its near side's plane (1 below it, 2 above it: 2 if the direction is
         // negative) and its far side's, found by index arithmetic rather than by branches.
         let a0 = (axes & 3).min(2);
@@ -250,29 +262,6 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         ]
     }
 
-    /// [`KdTree::quad_children`] pushed onto the stack, nearest on top, without branches.
-    #[inline(always)]
-    fn quad_step(
-        &self,
-        ctx: &RayCtx<K::Pre>,
-        q: &QuadNode,
-        tn: f32,
-        tf: f32,
-        items: &mut [MaybeUninit<Entry>; STACK_MASK + 1],
-        len: usize,
-    ) -> usize {
-        let [(e0, k0), (e1, k1), (e2, k2), (e3, k3)] = self.quad_children(ctx, q, tn, tf);
-        let mut len = len;
-        items[len & STACK_MASK].write(e3);
-        len += k3 as usize;
-        items[len & STACK_MASK].write(e2);
-        len += k2 as usize;
-        items[len & STACK_MASK].write(e1);
-        len += k1 as usize;
-        items[len & STACK_MASK].write(e0);
-        len + k0 as usize
-    }
-
     /// The quad traversal from the root over the ray's root interval: pops entries (skipping
     /// those `v` says to skip), steps inner nodes, hands leaves to `v`; stops when `v` does.
     #[inline(always)]
@@ -288,6 +277,8 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
         if self.quad.root == EMPTY {
             return;
         }
+        // The direction's signs as bits, for the steps' index arithmetic.
+        let bits = ctx.neg[0] as usize | (ctx.neg[1] as usize) << 1 | (ctx.neg[2] as usize) << 2;
         let mut items = new_stack();
         items[0].write((self.quad.root, tn, tf));
         let mut len = 1;
@@ -307,7 +298,18 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             } else {
                 c.node();
                 let q = &self.quad.nodes[slot as usize];
-                len = self.quad_step(ctx, q, a, b, &mut items, len);
+                // The children onto the stack, nearest on top, without branches: all four are
+                // written, only the kept ones advance the top.
+                let [(e0, k0), (e1, k1), (e2, k2), (e3, k3)] =
+                    self.quad_children(ctx, q, bits, a, b);
+                items[len & STACK_MASK].write(e3);
+                len += k3 as usize;
+                items[len & STACK_MASK].write(e2);
+                len += k2 as usize;
+                items[len & STACK_MASK].write(e1);
+                len += k1 as usize;
+                items[len & STACK_MASK].write(e0);
+                len += k0 as usize;
             }
         }
     }

@@ -97,8 +97,6 @@ pub(super) struct RayCtx<P> {
     pub(super) enter: [f32; 3],
     pub(super) exit: [f32; 3],
     pub(super) neg: [bool; 3],
-    /// `neg` as bits (bit `a` for axis `a`), for the 4-ary step's index arithmetic.
-    pub(super) negbits: u32,
     t_min: f32,
     t_max: f32,
     /// Absolute part of the margin: κ_abs·L/|d|∞ (0 with `exact=false`).
@@ -338,7 +336,6 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
             enter: std::array::from_fn(|a| pick(a, &lo, &hi)),
             exit: std::array::from_fn(|a| pick(a, &hi, &lo)),
             neg,
-            negbits: neg[0] as u32 | (neg[1] as u32) << 1 | (neg[2] as u32) << 2,
             t_min: ray.t_min,
             t_max: ray.t_max,
             slack: if exact { slack } else { 0.0 },
