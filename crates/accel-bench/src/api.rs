@@ -17,7 +17,8 @@
 //! - [`register`]: add a structure (a [`StructureInfo`] with its builder) to the harness's
 //!   registry; `fuzz`, `run` and `stress` then resolve its name like the built-in ones.
 //! - [`fuzz`]: random scenes and rays through `accel-bench fuzz` (structures with a `kernel=` key are
-//!   checked bit for bit against brute force with that kernel), returning its summary.
+//!   checked bit for bit against brute force with that kernel), returning its summary; [`replay`]
+//!   replays one of its repro files (the CLI's `replay` knows only the built-in structures).
 //! - [`run`]: `accel-bench run` with its command-line arguments, returning the results file's
 //!   records (`run::schema`), the document `report` and the gate read.
 
@@ -120,6 +121,22 @@ pub fn fuzz(args: &[&str]) -> Result<FuzzOutcome> {
         Err(_) => None,
     };
     Ok(FuzzOutcome { code, summary })
+}
+
+#[derive(Parser)]
+#[command(name = "replay")]
+struct ReplayCli {
+    #[command(flatten)]
+    args: crate::fuzz::repro::ReplayArgs,
+}
+
+/// `accel-bench replay` with its arguments (e.g. `["--no-embree", FILE]`): replays a repro file
+/// of [`fuzz`], resolving its structure through the harness's registry (so a [`register`]ed one
+/// too), prints the answers and returns the exit code (1 for a bit-exact repro that still
+/// reproduces, else 0).
+pub fn replay(args: &[&str]) -> Result<ExitCode> {
+    let cli = ReplayCli::try_parse_from(std::iter::once("replay").chain(args.iter().copied()))?;
+    crate::fuzz::repro::main(cli.args)
 }
 
 #[derive(Parser)]

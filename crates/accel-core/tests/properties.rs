@@ -3,7 +3,7 @@
 //! kernel hit and close to both kernels on well-conditioned hits. Failing seeds are kept under
 //! `proptest-regressions/` (commit them).
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::crosscheck::{default_specs, spec_string, Answers};
 use accel_core::exact::{self, Exact};
@@ -68,7 +68,8 @@ proptest! {
     #![proptest_config(ProptestConfig {
         cases: 256,
         // `crates/accel-core/proptest-regressions/properties.txt` (cargo runs tests in the crate
-        // folder); its first seed is the kd-tree sign mutant's failure (feature `mutants`).
+        // folder); its first seed is the kd-tree sign mutant's failure
+        // (`structures::kdtree::mutant`).
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
             "proptest-regressions/properties.txt",
         ))),

@@ -16,6 +16,7 @@
 
 pub mod clip;
 pub mod flatten;
+pub mod mutant;
 pub mod naive;
 pub mod node;
 pub mod params;

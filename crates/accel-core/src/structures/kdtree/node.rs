@@ -224,6 +224,11 @@ pub trait KdLayout: Send + Sync + Sized + 'static {
     const INLINE_SINGLE: bool;
     /// Size of one node in bytes.
     const NODE_BYTES: usize;
+    /// Whether the near/far order takes a direction component's sign by the comparison
+    /// `d < 0.0` (so `-0.0` counts as positive) instead of by its sign bit: `true` only for
+    /// [`super::mutant::SignByComparison`], a deliberately wrong traversal for mutation-testing the
+    /// validation tools; every real layout keeps the default.
+    const SIGN_BY_COMPARISON: bool = false;
     /// An empty node array.
     fn new() -> Self;
     /// Append an inner node (right child set later with [`KdLayout::set_right`]); returns its index.

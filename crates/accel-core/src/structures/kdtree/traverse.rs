@@ -286,25 +286,20 @@ impl Stack {
 
 /// Which direction components count as negative for the near/far order: the sign bit, so `-0.0`
 /// is negative (its reciprocal is `-inf`, so the plane crossings are ordered as for a negative
-/// component).
-#[cfg(not(feature = "mutants"))]
+/// component). The mutant layout ([`super::mutant::SignByComparison`]) takes `d < 0.0` instead,
+/// which counts `-0.0` as positive; for every real layout the constant is `false` and the branch
+/// is compiled away.
 #[inline(always)]
-fn direction_signs(d: Vec3) -> [bool; 3] {
-    [
-        d.x.is_sign_negative(),
-        d.y.is_sign_negative(),
-        d.z.is_sign_negative(),
-    ]
-}
-
-/// MUTANT (feature `mutants`, for the fuzzer's mutation test only): the sign by comparison,
-/// `d < 0.0`, which counts `-0.0` as positive. An axis-parallel ray with a `-0.0` component then
-/// gets its near and far children swapped at planes of that axis while its `-inf` reciprocal
-/// makes both crossings `-inf`: it descends into the child on the far side of its origin.
-#[cfg(feature = "mutants")]
-#[inline(always)]
-fn direction_signs(d: Vec3) -> [bool; 3] {
-    [d.x < 0.0, d.y < 0.0, d.z < 0.0]
+fn direction_signs<L: KdLayout>(d: Vec3) -> [bool; 3] {
+    if L::SIGN_BY_COMPARISON {
+        [d.x < 0.0, d.y < 0.0, d.z < 0.0]
+    } else {
+        [
+            d.x.is_sign_negative(),
+            d.y.is_sign_negative(),
+            d.z.is_sign_negative(),
+        ]
+    }
 }
 
 impl<K: Kernel, L: KdLayout> KdTree<K, L> {
@@ -312,7 +307,7 @@ impl<K: Kernel, L: KdLayout> KdTree<K, L> {
     pub(super) fn ray_ctx(&self, ray: &Ray) -> RayCtx<K::Pre> {
         let inv = ray.dir.recip().to_array();
         let o = ray.org.to_array();
-        let neg = direction_signs(ray.dir);
+        let neg = direction_signs::<L>(ray.dir);
         let exact = self.params.exact;
         let far = crate::conservative::ray_reach(ray, &self.root);
         let slack = crate::conservative::slack_for_reach(ray, far);
