@@ -10,12 +10,15 @@
 # (2-D); per spec, primary and diffuse rays (closest hit) and shadow rays (any hit), 512 each
 # (--quick: primary and shadow only, 128 each). Rays: seed 1, the harness's generator.
 #
-# Each workload is one callgrind run of examples/gate_workload.rs with collection switched on
-# only inside gate_build and gate_trace (--toggle-collect); both inclusive counts are read from
-# the profile's call records of those two functions, and their sum must equal the profile's
-# total. A structure's build does not depend on the rays, so its count is measured once per
-# (scene, spec) and must be the same in that spec's three runs (it is checked: a difference
-# means the counts are not deterministic and the script fails). Two runs at a time.
+# One callgrind run per (scene, spec) of examples/gate_workload.rs, with collection switched on
+# only inside gate_build and the gate_trace_<kind> functions (--toggle-collect): the build and
+# each kind's trace are read as the inclusive counts of those functions from the profile's call
+# records, and their sum must equal the profile's total. Each kind after the first is traced by a
+# fresh structure built outside the counted functions (ray5d builds lazily while it traces). One
+# run per structure rather than per ray kind pays valgrind's start-up, the scene and the ray
+# generator once for the three kinds (docs/ci.md). Two runs at a time. The counts are
+# deterministic (tests/instructions.rs runs one twice) and, with the release profile's one codegen
+# unit per workspace crate, do not move with code a change does not touch (docs/ci.md).
 #
 # Writes OUT.json atomically (temporary file + mv):
 #   {"schema_version": 1, "kind": "instructions", "valgrind": "valgrind-3.19.0", "rustc": "rustc ...",
@@ -66,19 +69,22 @@ if ! command -v valgrind > /dev/null; then
     fi
 fi
 
-cargo build --release -q -p accel-bench --example gate_workload
+# The example is built by the test command (`cargo test --workspace --release`) with the same
+# features: --workspace keeps this a no-op after it.
+cargo build --release -q --workspace --example gate_workload
 target="${CARGO_TARGET_DIR:-$root/target}"
 bin="$target/release/examples/gate_workload"
 
-# The workloads: scene, spec, ray kind.
+# The runs: scene, spec, ray kinds (comma-separated).
 scene3=bunny_lowres
 scene2="segments2d:n=2000,seed=3"
+kinds_csv="$(IFS=,; echo "${kinds[*]}")"
 list=()
 for spec in bruteforce kdtree grid rgrid octree ray5d kdtree:layout=wide kdtree:kernel=mt; do
-    for rays in "${kinds[@]}"; do list+=("$scene3 $spec $rays"); done
+    list+=("$scene3 $spec $kinds_csv")
 done
 for spec in quadtree bruteforce2d; do
-    for rays in "${kinds[@]}"; do list+=("$scene2 $spec $rays"); done
+    list+=("$scene2 $spec $kinds_csv")
 done
 
 work="$(mktemp -d "$target/instructions.XXXXXX")"
@@ -90,12 +96,12 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# One workload: callgrind with collection inside gate_build and gate_trace only.
+# One run: callgrind with collection inside gate_build and the gate_trace_<kind> functions only.
 run_one() {
     local i="$1" scene="$2" spec="$3" rays="$4" rc=0
     valgrind --tool=callgrind --callgrind-out-file="$work/$i.callgrind" --collect-atstart=no \
-        --toggle-collect='gate_workload::gate_build' --toggle-collect='gate_workload::gate_trace' \
-        "$bin" "$scene" "$spec" "$rays" "$count" trace > "$work/$i.stdout" 2> "$work/$i.log" || rc=$?
+        --toggle-collect='gate_workload::gate_build' --toggle-collect='gate_workload::gate_trace_*' \
+        "$bin" "$scene" "$spec" "$rays" "$count" > "$work/$i.stdout" 2> "$work/$i.log" || rc=$?
     if [ "$rc" -ne 0 ]; then echo "$rc" > "$work/$i.failed"; fi
 }
 
@@ -110,7 +116,7 @@ done
 wait
 for i in "${!list[@]}"; do
     if [ -f "$work/$i.failed" ]; then
-        echo "instructions: workload '${list[$i]}' failed (exit $(cat "$work/$i.failed")):" >&2
+        echo "instructions: run '${list[$i]}' failed (exit $(cat "$work/$i.failed")):" >&2
         tail -n 20 "$work/$i.log" >&2
         exit 1
     fi
@@ -119,20 +125,21 @@ done
 python3 - "$work" "$count" "$tmp_out" "$(valgrind --version)" "$(rustc -V)" << 'EOF'
 import json, sys
 work, count, out, valgrind, rustc = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5]
-FUNCS = {"build": "gate_workload::gate_build", "trace": "gate_workload::gate_trace"}
+BUILD, TRACE = "gate_workload::gate_build", "gate_workload::gate_trace_"
 
 def inclusive(path):
-    """Inclusive Ir of gate_build and gate_trace (the costs of the call records to them) and the
-    profile's total, from a callgrind output file (names may be compressed as `(id) name`)."""
-    names, costs, total = {}, {k: 0 for k in FUNCS}, None
-    pending = None  # the function of the call record whose cost line comes next
+    """Inclusive Ir of gate_build and of each gate_trace_<kind> (the costs of the call records to
+    them) and the profile's total, from a callgrind output file (names may be compressed as
+    `(id) name`)."""
+    names, costs, total = {}, {}, None
+    pending = None  # the counted function of the call record whose cost line comes next
     call_next = False
     for line in open(path):
         line = line.rstrip("\n")
         if call_next:
             call_next = False
             if pending:
-                costs[pending] += int(line.split()[-1])
+                costs[pending] = costs.get(pending, 0) + int(line.split()[-1])
             continue
         if line.startswith(("fn=", "cfn=")):
             ref = line.split("=", 1)[1]
@@ -145,31 +152,35 @@ def inclusive(path):
             else:
                 name = ref
             if line.startswith("cfn="):
-                pending = next((k for k, f in FUNCS.items() if name == f), None)
+                if name == BUILD:
+                    pending = "build"
+                elif name.startswith(TRACE):
+                    pending = name[len(TRACE):]
+                else:
+                    pending = None
         elif line.startswith("calls="):
             call_next = True
         elif line.startswith("totals:"):
             total = int(line.split()[1])
     return costs, total
 
-workloads, builds = [], {}
+workloads = []
 for row in open(f"{work}/workloads.tsv"):
-    i, scene, spec, rays = row.rstrip("\n").split("\t")
+    i, scene, spec, kinds = row.rstrip("\n").split("\t")
     path = f"{work}/{i}.callgrind"
     c, total = inclusive(path)
-    if c["trace"] <= 0 or c["build"] <= 0 or c["build"] + c["trace"] != total:
-        sys.exit(f"instructions: {path}: build {c['build']} + trace {c['trace']} "
-                 f"!= collected {total} (or zero): the toggles did not isolate the two functions")
-    key = (scene, spec)
-    if builds.setdefault(key, c["build"]) != c["build"]:
-        sys.exit(f"instructions: {scene} {spec}: the build counted {builds[key]} instructions in one "
-                 f"run and {c['build']} in another: counts are not deterministic")
-    workloads.append({
-        "scene": scene, "spec": spec, "rays": rays, "count": count,
-        "build_instructions": builds[key],
-        "trace_instructions": c["trace"],
-        "trace_instructions_per_ray": c["trace"] / count,
-    })
+    kinds = kinds.split(",")
+    if c.get("build", 0) <= 0 or any(c.get(k, 0) <= 0 for k in kinds) or sum(c.values()) != total \
+            or set(c) != {"build", *kinds}:
+        sys.exit(f"instructions: {path}: counts {c} do not add up to the collected {total} (or one "
+                 f"is zero or missing): the toggles did not isolate the build and the traces")
+    for k in kinds:
+        workloads.append({
+            "scene": scene, "spec": spec, "rays": k, "count": count,
+            "build_instructions": c["build"],
+            "trace_instructions": c[k],
+            "trace_instructions_per_ray": c[k] / count,
+        })
 doc = {"schema_version": 1, "kind": "instructions", "valgrind": valgrind, "rustc": rustc,
        "workloads": workloads}
 with open(out, "w") as f:
@@ -182,4 +193,4 @@ EOF
 mv -f "$tmp_out" "$out"
 rm -rf "$target/instructions"
 mv "$work" "$target/instructions"
-echo "instructions: ${#list[@]} workloads in $((SECONDS - start)) s; wrote $out"
+echo "instructions: ${#list[@]} runs ($(( ${#list[@]} * ${#kinds[@]} )) workloads) in $((SECONDS - start)) s; wrote $out"

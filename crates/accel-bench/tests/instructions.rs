@@ -1,29 +1,33 @@
 //! The CI gate's instruction counts (`scripts/instructions.sh`) are repeatable: the example
-//! `gate_workload` run twice under callgrind on one tiny workload, with collection inside
-//! `gate_build` and `gate_trace` only, gives the same build and trace counts, both > 0, and the
-//! two add up to everything callgrind collected (the toggles isolate the two functions).
+//! `gate_workload` run twice under callgrind on one tiny workload of two ray kinds, with
+//! collection inside `gate_build` and the `gate_trace_<kind>` functions only, gives the same
+//! build and trace counts, all > 0, and they add up to everything callgrind collected (the
+//! toggles isolate the functions).
 //!
-//! The example is built first (`cargo build --example gate_workload` in this test's profile; a
-//! no-op when `cargo test` already built it). Needs valgrind: without it the test is skipped with
-//! a message, unless `CI=true`, where it fails.
+//! The example is built first (`cargo build --workspace --example gate_workload` in this test's
+//! profile; a no-op when `cargo test --workspace` already built it). Needs valgrind: without it
+//! the test is skipped with a message, unless `CI=true`, where it fails.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The workload: a lazily built structure (`ray5d` allocates while it traces), secondary rays
-/// (the generator runs too), on the smallest shipped scene.
-const WORKLOAD: [&str; 5] = ["cornell_box", "ray5d", "diffuse", "64", "trace"];
+/// The workload: a lazily built structure (`ray5d` allocates while it traces), primary and
+/// secondary rays (the generator runs too; the second kind is traced by a rebuilt structure), on
+/// the smallest shipped scene.
+const WORKLOAD: [&str; 4] = ["cornell_box", "ray5d", "primary,diffuse", "64"];
 
-/// The two functions the script counts.
+/// The functions the script counts.
 const BUILD_FN: &str = "gate_workload::gate_build";
-const TRACE_FN: &str = "gate_workload::gate_trace";
+const PRIMARY_FN: &str = "gate_workload::gate_trace_primary";
+const DIFFUSE_FN: &str = "gate_workload::gate_trace_diffuse";
 
 /// One profile's counts.
 #[derive(Debug, PartialEq, Eq)]
 struct Counts {
     build: u64,
-    trace: u64,
+    primary: u64,
+    diffuse: u64,
     total: u64,
 }
 
@@ -43,14 +47,7 @@ fn example() -> PathBuf {
         .expect("the test runs from target/<profile>/deps");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.args([
-        "build",
-        "-q",
-        "-p",
-        "accel-bench",
-        "--example",
-        "gate_workload",
-    ]);
+    cmd.args(["build", "-q", "--workspace", "--example", "gate_workload"]);
     if profile_dir.file_name() == Some("release".as_ref()) {
         cmd.arg("--release");
     } else {
@@ -72,7 +69,8 @@ fn parse(text: &str) -> Counts {
     let mut names: HashMap<&str, &str> = HashMap::new();
     let mut counts = Counts {
         build: 0,
-        trace: 0,
+        primary: 0,
+        diffuse: 0,
         total: 0,
     };
     let mut callee = "";
@@ -101,10 +99,11 @@ fn parse(text: &str) -> Counts {
                 .and_then(|l| l.split_whitespace().last())
                 .and_then(|c| c.parse().ok())
                 .expect("a call record's cost line");
-            if callee == BUILD_FN {
-                counts.build += cost;
-            } else if callee == TRACE_FN {
-                counts.trace += cost;
+            match callee {
+                BUILD_FN => counts.build += cost,
+                PRIMARY_FN => counts.primary += cost,
+                DIFFUSE_FN => counts.diffuse += cost,
+                _ => {}
             }
         } else if let Some(t) = line.strip_prefix("totals:") {
             counts.total = t.trim().parse().expect("totals: N");
@@ -121,7 +120,7 @@ fn measure(bin: &Path, dir: &Path, run: usize) -> Counts {
         .arg(format!("--callgrind-out-file={}", out.display()))
         .arg("--collect-atstart=no")
         .arg(format!("--toggle-collect={BUILD_FN}"))
-        .arg(format!("--toggle-collect={TRACE_FN}"))
+        .arg("--toggle-collect=gate_workload::gate_trace_*")
         .arg(bin)
         .args(WORKLOAD)
         .output()
@@ -151,11 +150,14 @@ fn callgrind_counts_of_build_and_trace_are_repeatable() {
     let first = measure(&bin, dir.path(), 1);
     let second = measure(&bin, dir.path(), 2);
     eprintln!("instructions test: {first:?}");
-    assert!(first.build > 0 && first.trace > 0, "{first:?}");
+    assert!(
+        first.build > 0 && first.primary > 0 && first.diffuse > 0,
+        "{first:?}"
+    );
     assert_eq!(
-        first.build + first.trace,
+        first.build + first.primary + first.diffuse,
         first.total,
-        "the toggles must collect the two functions and nothing else"
+        "the toggles must collect the three functions and nothing else"
     );
     assert_eq!(first, second, "two runs of the same workload");
 }
