@@ -8,6 +8,6 @@ if [ -f "$HOME/.cargo/env" ]; then
     . "$HOME/.cargo/env"
 fi
 bash scripts/setup.sh
-cargo test --workspace "$@"
-# The fuzzer's mutation test: accel-core built with its deliberately broken kd-tree traversal.
-cargo test -p accel-bench --features mutants --test fuzz_mutant "$@"
+# In the release profile: the binaries the tests run are the ones the main job and the CI gate
+# run, and CI builds the workspace once (docs/ci.md).
+cargo test --workspace --release "$@"

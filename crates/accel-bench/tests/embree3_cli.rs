@@ -7,7 +7,7 @@
 //! The tests that need libembree3 skip visibly without it, unless `ACCEL_BENCH_REQUIRE_EMBREE3`
 //! is set (CI), where its absence fails them.
 
-mod common;
+use crate::common;
 use common::bench_env as bench;
 
 use serde_json::Value;

@@ -1,7 +1,7 @@
 //! `validate --exact` and `run --exact` end to end: the exact reference's comparison and the error
 //! figures of the structure and of both Embree modes land in the JSON, and `report` draws them.
 
-mod common;
+use crate::common;
 use common::bench_ok as bench;
 
 use serde_json::Value;

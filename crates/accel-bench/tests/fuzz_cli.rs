@@ -1,7 +1,7 @@
 //! `accel-bench fuzz` and `replay` from the outside: exit codes, determinism, the summary file
 //! and repro round trips.
 
-mod common;
+use crate::common;
 use common::bench;
 
 fn summary(dir: &std::path::Path, seed: u64) -> serde_json::Value {

@@ -2,7 +2,7 @@
 //! with the right figure and exit code 1, an unchanged run passes with 0, improvements pass, bad
 //! or mismatched input gives 2, and `--update` accepts a change.
 
-mod common;
+use crate::common;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -3,7 +3,7 @@
 //! each PNG decoding at the expected size, every link of index.html resolving; `--compare`; and a
 //! results file of schema version 1 (no all-threads timings, heatmaps or scaling fits).
 
-mod common;
+use crate::common;
 use common::bench_ok as bench;
 
 use serde_json::Value;

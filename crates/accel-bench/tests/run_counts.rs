@@ -2,7 +2,7 @@
 //! and `total_seconds_cold`, Embree's records per count, and `report`'s break-even plot (drawn only
 //! when a scene × ray kind was run at two or more counts).
 
-mod common;
+use crate::common;
 use common::bench_ok as bench;
 
 use serde_json::Value;

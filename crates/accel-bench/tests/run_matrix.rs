@@ -2,7 +2,7 @@
 //! `--resume` after an interrupted run equals an uninterrupted one, `merge` refuses mismatched
 //! files, and budgets turn into skipped records with their figures while the run goes on.
 
-mod common;
+use crate::common;
 use common::bench_env as bench_output;
 
 use serde_json::Value;

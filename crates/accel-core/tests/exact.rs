@@ -1,7 +1,7 @@
 //! The exact reference: hand-computed cases, the culling hierarchy against the exact test on every
 //! triangle, the f64 filter against the exact path, and the error figures.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::exact::{
     self, any_figures, closest_figures, exact_hit, exact_line_t, Exact, NO_ORIGIN,

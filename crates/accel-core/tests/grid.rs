@@ -2,7 +2,7 @@
 //! procedural scenes and shared meshes, named boundary cases on a lattice scene whose cell
 //! planes are integers, bad parameters, statistics and the registry round trip.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::rays::{generate as gen_rays, RayKind};
 use accel_core::structures::grid::{Grid, GridParams};

@@ -5,7 +5,7 @@
 //! interval ends at the hit. Hand-made trees put planes exactly where the geometry is, with both
 //! closed classification and Wald & Havran's one-sided placement of planar/touching primitives.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::structures::kdtree::params::{AxisRule, BuildAlgo, SplitPos};
 use accel_core::structures::kdtree::{

@@ -5,7 +5,7 @@
 //! touches the root box only at a corner vertex, where the f32 slab interval comes out empty,
 //! shows a hit the plain traversal provably misses and the exact one finds.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::structures::kdtree::{CompactLayout, KdParams, KdTree, WideLayout};
 use accel_core::{

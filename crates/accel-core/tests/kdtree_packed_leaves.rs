@@ -5,7 +5,7 @@
 //! (equal-t ties to the lowest id), far offsets, shared edges and vertices, lattice planes; with
 //! grazing rays, rays through vertices and edges, axis-parallel ±0 rays and far origins.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::structures::kdtree::{build_tree, BuildNode, CompactLayout, KdParams, WideLayout};
 use accel_core::{MollerTrumbore, Ray, Scene, Vec3, Watertight};

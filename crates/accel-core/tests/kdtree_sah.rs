@@ -1,7 +1,7 @@
 //! SAH kd-tree builders: the three exact complexities build identical trees, and every tree is
 //! structurally sound (references complete, splits inside cells, termination respected).
 
-mod kdtree_sah_common;
+use crate::kdtree_sah_common;
 
 use accel_core::structures::kdtree::params::{BuildAlgo, KdParams};
 use accel_core::structures::kdtree::sah::build_sah;

@@ -1,7 +1,7 @@
 //! The SAH builder's extra rules (empty-space cut-off, architecture rule, look-ahead) and the
 //! binned approximation.
 
-mod kdtree_sah_common;
+use crate::kdtree_sah_common;
 
 use accel_core::structures::kdtree::clip::clipped_bounds;
 use accel_core::structures::kdtree::params::{BuildAlgo, KdParams};

@@ -2,7 +2,7 @@
 //! builder's tree), `validate()` catching broken trees, split requantisation, determinism across
 //! thread counts, the stackless DFS array, counters and mailboxing, and parameter parsing.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::spec::{build_spec, SpecError};
 use accel_core::structures::kdtree::node::{is_representable, nearest_representable, plane_fuzz};

@@ -1,7 +1,7 @@
 //! Every kd-tree construction × traversal variant against brute force with the same kernel:
 //! identical t bits, primitive and barycentrics, on procedural scenes and shared meshes.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::structures::kdtree::params::{AxisRule, BuildAlgo, SplitPos};
 use accel_core::structures::kdtree::{build_tree, CompactLayout, KdParams, KdTree, WideLayout};

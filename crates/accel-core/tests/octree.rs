@@ -5,7 +5,7 @@
 //! root centre), along cell faces, axis-parallel with ±0 components, origins on the box faces,
 //! inside and outside, triangles lying in cell faces, hits just past a cell exit.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::spec::build_spec;
 use accel_core::structures::octree::{Octree, OctreeParams, Placement};

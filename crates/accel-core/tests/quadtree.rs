@@ -4,7 +4,7 @@
 //! boundaries, hits just past a cell exit) and 3-D rays out of the plane; placements identical;
 //! parameter errors; the 2-D generators and ray sets; 3-D structures on the extrusion.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::procedural::generate;
 use accel_core::rays::{self, RayKind};

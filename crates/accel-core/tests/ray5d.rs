@@ -10,7 +10,7 @@
 // Rays, answers and truths are indexed in parallel.
 #![allow(clippy::needless_range_loop)]
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::structures::ray5d::{Ray5d, Ray5dParams};
 use accel_core::{Accel, Build, DynAccel, Hit, Ray, Scene, Vec3, Watertight};

@@ -3,7 +3,7 @@
 //! procedural scenes, shared meshes and the lattice boundary scene; bad parameters, statistics
 //! and the registry round trip.
 
-mod kdtree_support;
+use crate::kdtree_support;
 
 use accel_core::rays::{generate as gen_rays, RayKind};
 use accel_core::structures::rgrid::{RGrid, RGridParams};
