@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The measurements behind the README's structure tables (issue #6): every 3-D structure of the
+# The measurements behind docs/structures-compared.md's tables (issue #6): every 3-D structure of the
 # notes beside the kd-tree and Embree, in one run per matrix (ratios to Embree measured
 # interleaved in the same run), then the report (summary.md with counters, SVG plots).
 #   1. bunny, sponza, conference: diffuse and shadow rays (the performance table);

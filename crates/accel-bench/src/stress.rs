@@ -58,7 +58,7 @@ pub fn default_accels() -> Vec<String> {
         } else if s.name == "tinybvh" {
             // tinybvh's BVH8_CPU traversal segfaults (tiny_bvh.h, BVH8_CPU::Intersect) on the
             // `huge` case, which no catch_unwind can record: the default set takes its scalar
-            // layout; `--accel tinybvh` still runs the 8-wide one (README, Peers).
+            // layout; `--accel tinybvh` still runs the 8-wide one (docs/peers.md).
             out.push("tinybvh:layout=bvh".to_string());
         } else {
             out.push(s.name.to_string());

@@ -1275,12 +1275,15 @@ mod tests {
         assert_eq!(typed.heatmaps.len(), 1);
         assert_eq!(typed.images.len(), 1);
         assert_eq!(typed.images[0].shade.len(), 16);
-        // The README documents this schema version.
-        let readme = std::fs::read_to_string(
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../README.md"),
+        // docs/run-and-report.md documents this schema version.
+        let page = std::fs::read_to_string(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/run-and-report.md"),
         )
         .unwrap();
         let doc = format!("`schema_version` {}", results::SCHEMA_VERSION);
-        assert!(readme.contains(&doc), "README does not say {doc}");
+        assert!(
+            page.contains(&doc),
+            "docs/run-and-report.md does not say {doc}"
+        );
     }
 }

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 pub const MAX_RES_AXIS: u32 = 1 << 16;
 
 /// Default density λ of the uniform grid: cells ≈ λ·N (measured on bunny, sponza, conference
-/// with diffuse rays; see the README).
+/// with diffuse rays; see docs/grids.md).
 pub const DEFAULT_DENSITY: f64 = 2.0;
 
 /// Parameters of [`super::Grid`].

@@ -204,12 +204,12 @@ impl KdParams {
         ..Self::WALD_HAVRAN
     };
 
-    /// Costs and depth chosen by measured ray time on this project's machine (issue #8; the README
-    /// gives the measurements): t_t : t_i = 3 : 1, the ratio of the instructions of a node visit to
-    /// those of a triangle test in the 4-wide leaves, and a maximum depth of 1.3·log2 N (about 8
-    /// less than Havran's): measured on bunny, sponza and conference 1.14× faster rays than Wald &
-    /// Havran's preset, with 6–12× fewer nodes, 1.9–2.3× fewer references and a 2.4–2.9× faster
-    /// build. The default.
+    /// Costs and depth chosen by measured ray time on this project's machine (issue #8;
+    /// docs/kdtree.md gives the measurements): t_t : t_i = 3 : 1, the ratio of the instructions
+    /// of a node visit to those of a triangle test in the 4-wide leaves, and a maximum depth of
+    /// 1.3·log2 N (about 8 less than Havran's): measured on bunny, sponza and conference 1.14×
+    /// faster rays than Wald & Havran's preset, with 6–12× fewer nodes, 1.9–2.3× fewer references
+    /// and a 2.4–2.9× faster build. The default.
     pub const FAST: KdParams = KdParams {
         cost_traverse: 60.0,
         cost_intersect: 20.0,
