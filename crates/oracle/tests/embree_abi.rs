@@ -1,7 +1,8 @@
 //! The ABI trap (DESIGN.md section 4): embree4-sys 0.0.12 has the Embree 4.2 layouts, Embree
 //! 4.3+/4.4 appends `instPrimID` to the hit and writes it. These tests hand Embree buffers in the
-//! 4.2 layout followed by sentinel bytes, then check exactly which bytes Embree changed; and they
-//! check that the wrapper's own padded structs keep their guards intact.
+//! 4.2 layout followed by sentinel bytes, then check exactly which bytes Embree changed. (That the
+//! wrapper's own padded structs keep their guards intact, for Embree 4 and Embree 3 alike, is
+//! `guard_bytes_after_every_struct_stay_intact` in `embree_oracle.rs`.)
 //!
 //! Observed with Intel's Embree 4.4.0 build (PyPI wheel embreex 4.4.0.post1, isa=avx2), with
 //! `geomID` and `instID` preset to invalid (so writing "invalid" there shows no change):
@@ -15,15 +16,15 @@
 //! - `rtcOccluded1` / `rtcOccluded4/8/16`: only `tfar` of the active rays (`+inf` → `-inf`, which
 //!   changes only its top byte); nothing past the 48-byte (48N-byte) `RTCRay(N)`.
 
-use accel_core::{Ray, Scene, Vec3};
+mod common;
+
+use accel_core::{Scene, Vec3};
+use common::{near1, SENTINEL};
 use embree4_sys as sys;
-use oracle::embree::abi::{
-    PaddedRay1, PaddedRayHit1, PaddedRayN, RayHitN, ValidN, GUARD_1, GUARD_N, INVALID_ID,
-};
+use oracle::embree::abi::{ValidN, INVALID_ID};
 use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene, Quality};
 use std::mem::size_of;
 
-const SENTINEL: u8 = 0xA5;
 const BUF: usize = 4096;
 
 #[repr(C, align(64))]
@@ -45,11 +46,6 @@ impl Buf {
     fn get_u32(&self, off: usize) -> u32 {
         u32::from_ne_bytes(self.0[off..off + 4].try_into().unwrap())
     }
-}
-
-/// Embree's t for these rays is 1 within an ulp or two (AVX2 gives 0.99999994).
-fn near1(t: f32) -> bool {
-    (t - 1.0).abs() <= 4.0 * f32::EPSILON
 }
 
 /// Byte ranges `[a, b)` where `after` differs from `before`.
@@ -138,7 +134,7 @@ fn bare_42_rayhit1_gets_inst_prim_id_written_past_its_end() {
     // struct stays inside it.
     unsafe {
         sys::rtcIntersect1(
-            scene.raw(),
+            scene.raw() as sys::RTCScene,
             b.0.as_mut_ptr() as *mut sys::RTCRayHit,
             std::ptr::null_mut(),
         )
@@ -190,7 +186,7 @@ fn bare_ray1_occluded_writes_only_tfar() {
     // SAFETY: as above; RTCRay's layout is unchanged since 4.0.
     unsafe {
         sys::rtcOccluded1(
-            scene.raw(),
+            scene.raw() as sys::RTCScene,
             b.0.as_mut_ptr() as *mut sys::RTCRay,
             std::ptr::null_mut(),
         )
@@ -213,14 +209,10 @@ fn bare_packet_intersect(n: usize) -> Vec<usize> {
         b.put_u32(4 * (ray_words + 6 * n + i), INVALID_ID); // geomID[i]
         b.put_u32(4 * (ray_words + 7 * n + i), INVALID_ID); // instID[0][i]
     }
-    let mut valid = [0i32; 16];
-    valid[..n - 1].iter_mut().for_each(|v| *v = -1);
-    #[repr(C, align(64))]
-    struct Valid([i32; 16]);
-    let valid = Valid(valid);
+    let valid = ValidN::<16>::first(n - 1);
     let before = b.0;
     let p = b.0.as_mut_ptr();
-    let s = scene.raw();
+    let s = scene.raw() as sys::RTCScene;
     let nul = std::ptr::null_mut();
     // SAFETY: the valid mask and the buffer are 64-byte aligned; the buffer is far larger than
     // any packet layout.
@@ -303,126 +295,20 @@ fn bare_packet_occluded_writes_only_active_tfar() {
         for i in 0..n {
             put_ray(&mut b, n, i, 0.25, 0.75);
         }
-        #[repr(C, align(64))]
-        struct Valid([i32; 16]);
-        let mut v = Valid([0; 16]);
-        v.0[..n - 1].iter_mut().for_each(|x| *x = -1);
+        let v = ValidN::<16>::first(n - 1);
         let before = b.0;
         let p = b.0.as_mut_ptr();
         let nul = std::ptr::null_mut();
+        let s = scene.raw() as sys::RTCScene;
         // SAFETY: as in `bare_packet_intersect`.
         unsafe {
             match n {
-                4 => sys::rtcOccluded4(v.0.as_ptr(), scene.raw(), p as *mut sys::RTCRay4, nul),
-                8 => sys::rtcOccluded8(v.0.as_ptr(), scene.raw(), p as *mut sys::RTCRay8, nul),
-                _ => sys::rtcOccluded16(v.0.as_ptr(), scene.raw(), p as *mut sys::RTCRay16, nul),
+                4 => sys::rtcOccluded4(v.0.as_ptr(), s, p as *mut sys::RTCRay4, nul),
+                8 => sys::rtcOccluded8(v.0.as_ptr(), s, p as *mut sys::RTCRay8, nul),
+                _ => sys::rtcOccluded16(v.0.as_ptr(), s, p as *mut sys::RTCRay16, nul),
             }
         }
         let expect: Vec<usize> = (0..n - 1).map(|i| TFAR * n + i).collect();
         assert_eq!(changed_words(&before, &b.0), expect, "rtcOccluded{n}");
     }
 }
-
-// ---- the wrapper's own structs: guards stay intact ----
-
-fn ray_down(x: f32, y: f32) -> Ray {
-    Ray::new(
-        Vec3::new(x, y, 1.0),
-        Vec3::new(0.0, 0.0, -1.0),
-        0.0,
-        f32::INFINITY,
-    )
-}
-
-#[test]
-fn padded_rayhit1_guard_untouched() {
-    for robust in [false, true] {
-        let scene = build(robust);
-        let mut rh = PaddedRayHit1::default();
-        let r = ray_down(0.25, 0.75);
-        rh.rayhit.ray = oracle_ray1(&r);
-        rh.rayhit.hit.geom_id = INVALID_ID;
-        rh.rayhit.hit.inst_id = [INVALID_ID];
-        rh.rayhit.hit.inst_prim_id = [0x1234_5678];
-        rh.guard = [SENTINEL; GUARD_1];
-        rh.intersect(&scene);
-        assert_eq!(rh.guard, [SENTINEL; GUARD_1], "robust={robust}");
-        assert_eq!((rh.rayhit.hit.geom_id, rh.rayhit.hit.prim_id), (0, 1));
-        assert!(near1(rh.rayhit.ray.tfar), "{}", rh.rayhit.ray.tfar);
-        // Embree 4.4 writes instPrimID (invalid: no instance) into the slot we declared for it.
-        assert_eq!(rh.rayhit.hit.inst_prim_id, [INVALID_ID]);
-
-        let mut pr = PaddedRay1 {
-            ray: oracle_ray1(&r),
-            guard: [SENTINEL; GUARD_1],
-        };
-        pr.occluded(&scene);
-        assert_eq!(pr.guard, [SENTINEL; GUARD_1]);
-        assert_eq!(pr.ray.tfar, f32::NEG_INFINITY);
-    }
-}
-
-fn oracle_ray1(r: &Ray) -> oracle::embree::abi::Ray1 {
-    oracle::embree::abi::Ray1 {
-        org_x: r.org.x,
-        org_y: r.org.y,
-        org_z: r.org.z,
-        tnear: r.t_min,
-        dir_x: r.dir.x,
-        dir_y: r.dir.y,
-        dir_z: r.dir.z,
-        time: 0.0,
-        tfar: r.t_max,
-        mask: u32::MAX,
-        id: 0,
-        flags: 0,
-    }
-}
-
-macro_rules! padded_packet_test {
-    ($name:ident, $n:literal) => {
-        #[test]
-        fn $name() {
-            let scene = build(false);
-            let mut p = Box::<RayHitN<$n>>::default();
-            for i in 0..$n {
-                p.ray.org_x[i] = 0.75;
-                p.ray.org_y[i] = 0.25;
-                p.ray.org_z[i] = 1.0;
-                p.ray.dir_z[i] = -1.0;
-                p.ray.tfar[i] = f32::INFINITY;
-                p.ray.mask[i] = u32::MAX;
-            }
-            p.hit.inst_prim_id = [[0x1234_5678; $n]];
-            p.guard = [SENTINEL; GUARD_N];
-            let valid = ValidN::<$n>::first($n - 1);
-            p.intersect(&scene, &valid);
-            assert_eq!(p.guard, [SENTINEL; GUARD_N]);
-            for i in 0..$n - 1 {
-                assert_eq!((p.hit.geom_id[i], p.hit.prim_id[i]), (0, 0), "lane {i}");
-                assert!(near1(p.ray.tfar[i]), "lane {i}: {}", p.ray.tfar[i]);
-                assert_eq!(p.hit.inst_prim_id[0][i], INVALID_ID, "lane {i}");
-            }
-            // The inactive lane is untouched.
-            let last = $n - 1;
-            assert_eq!(
-                (p.hit.geom_id[last], p.ray.tfar[last]),
-                (INVALID_ID, f32::INFINITY)
-            );
-            assert_eq!(p.hit.inst_prim_id[0][last], 0x1234_5678);
-
-            let mut o = Box::<PaddedRayN<$n>>::default();
-            o.ray = p.ray;
-            o.ray.tfar = [f32::INFINITY; $n];
-            o.guard = [SENTINEL; GUARD_N];
-            o.occluded(&scene, &valid);
-            assert_eq!(o.guard, [SENTINEL; GUARD_N]);
-            assert!(o.ray.tfar[..$n - 1].iter().all(|&t| t == f32::NEG_INFINITY));
-            assert_eq!(o.ray.tfar[last], f32::INFINITY);
-        }
-    };
-}
-
-padded_packet_test!(padded_rayhit4_guard_untouched, 4);
-padded_packet_test!(padded_rayhit8_guard_untouched, 8);
-padded_packet_test!(padded_rayhit16_guard_untouched, 16);

@@ -1,170 +1,91 @@
-//! The Embree wrapper against known answers: hits, misses, barycentrics, intervals, packets,
-//! robust and fast modes, memory monitor, version and error paths.
+//! The Embree wrapper against known answers, once per version (`embree4::…`, `embree3::…`): hits,
+//! misses, barycentrics, intervals, packets, robust and fast modes, memory monitor, recorded
+//! settings, ISA pinning, error paths, and the guard bytes after every struct handed to Embree.
 
-use accel_core::{Accel, DynAccel, Hit, NoCounters, Ray, Scene, Vec3};
-use oracle::embree::{
-    check_isa, EmbreeConfig, EmbreeDevice, EmbreeError, EmbreeScene, Quality, ISAS,
+#[macro_use]
+mod common;
+
+use accel_core::{Accel, DynAccel, Hit, Ray, Scene, Vec3};
+use common::{
+    check_known_answers, close, device, down, grid, high, near1, two_quads, Version, MARK, SENTINEL,
 };
+use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeError, EmbreeScene, Quality, ISAS};
+use oracle::rtc::abi::{
+    Hit1Layout, HitLanes, Lanes, PaddedRay1, PaddedRayHit1, PaddedRayN, Ray1, RayHitN, ValidN,
+    Width, GUARD_1, GUARD_N, INVALID_ID,
+};
+use oracle::rtc::{self, check_isa, Device};
 
-/// Two unit quads facing +z: tris 0, 1 at z = 0 and tris 2, 3 at z = -1.
-fn two_quads() -> Scene {
-    let mut p = Vec::new();
-    for z in [0.0, -1.0] {
-        p.extend([
-            Vec3::new(0.0, 0.0, z),
-            Vec3::new(1.0, 0.0, z),
-            Vec3::new(1.0, 1.0, z),
-            Vec3::new(0.0, 1.0, z),
-        ]);
-    }
-    Scene::new(
-        "two-quads",
-        p,
-        vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
-    )
-    .unwrap()
-}
+for_each_version!(
+    known_answers_fast_and_robust_all_qualities,
+    params_record_device_and_build,
+    memory_monitor_counts_build,
+    packets_agree_with_single_rays,
+    packet_argument_errors,
+    bad_isa_refused_before_embree,
+    every_supported_isa_gives_the_same_answers,
+    scene_is_shareable_across_threads,
+    guard_bytes_after_every_struct_stay_intact,
+);
 
-fn device() -> EmbreeDevice {
-    EmbreeDevice::new(&EmbreeConfig::default()).expect("Embree device")
-}
-
-fn down(x: f32, y: f32) -> Ray {
-    Ray::new(
-        Vec3::new(x, y, 1.0),
-        Vec3::new(0.0, 0.0, -1.0),
-        0.0,
-        f32::INFINITY,
-    )
-}
-
-/// Equal within a few ulps (Embree's t is not exact: 0.99999994 for 1 with AVX2).
-fn close(a: f32, b: f32) -> bool {
-    (a - b).abs() <= 4.0 * f32::EPSILON * b.abs().max(1.0)
-}
-
-fn check_known_answers(s: &EmbreeScene) {
-    let tag = format!("{} {}", Accel::name(s), s.quality());
-    // Triangle 0 (v0=(0,0), v1=(1,0), v2=(1,1)): (0.75, 0.25) = 0.25 v0 + 0.5 v1 + 0.25 v2.
-    let h = s
-        .intersect(&down(0.75, 0.25), &mut NoCounters)
-        .expect("hit tri 0");
-    assert_eq!(h.prim, 0, "{tag}");
-    assert!(
-        close(h.t, 1.0) && close(h.u, 0.5) && close(h.v, 0.25),
-        "{tag}: {h:?}"
-    );
-    // Triangle 1 (v0=(0,0), v1=(1,1), v2=(0,1)): (0.25, 0.75) = 0.25 v0 + 0.25 v1 + 0.5 v2.
-    let h = s
-        .intersect(&down(0.25, 0.75), &mut NoCounters)
-        .expect("hit tri 1");
-    assert_eq!(h.prim, 1, "{tag}");
-    assert!(
-        close(h.t, 1.0) && close(h.u, 0.25) && close(h.v, 0.5),
-        "{tag}: {h:?}"
-    );
-    // t_min past the front quad: the back quad's triangle 2 at t = 2.
-    let mut r = down(0.75, 0.25);
-    r.t_min = 1.5;
-    let h = s.intersect(&r, &mut NoCounters).expect("hit tri 2");
-    assert_eq!(h.prim, 2, "{tag}");
-    assert!(
-        close(h.t, 2.0) && close(h.u, 0.5) && close(h.v, 0.25),
-        "{tag}: {h:?}"
-    );
-    // Misses: outside, pointing away, t_max short of the first quad, t_min past both.
-    assert_eq!(s.intersect(&down(1.5, 0.5), &mut NoCounters), None, "{tag}");
-    let away = Ray::new(
-        Vec3::new(0.5, 0.25, 1.0),
-        Vec3::new(0.0, 0.0, 1.0),
-        0.0,
-        f32::INFINITY,
-    );
-    assert_eq!(s.intersect(&away, &mut NoCounters), None, "{tag}");
-    let mut short = down(0.75, 0.25);
-    short.t_max = 0.5;
-    assert_eq!(s.intersect(&short, &mut NoCounters), None, "{tag}");
-    let mut beyond = down(0.75, 0.25);
-    beyond.t_min = 2.5;
-    assert_eq!(s.intersect(&beyond, &mut NoCounters), None, "{tag}");
-    // Back faces are hit too (no culling): from below.
-    let up = Ray::new(
-        Vec3::new(0.75, 0.25, -2.0),
-        Vec3::new(0.0, 0.0, 1.0),
-        0.0,
-        f32::INFINITY,
-    );
-    let h = s.intersect(&up, &mut NoCounters).expect("back face");
-    assert!(h.prim == 2 && close(h.t, 1.0), "{tag}: {h:?}");
-    // Any-hit.
-    assert!(s.occluded(&down(0.75, 0.25), &mut NoCounters), "{tag}");
-    assert!(!s.occluded(&short, &mut NoCounters), "{tag}");
-    assert!(!s.occluded(&down(1.5, 0.5), &mut NoCounters), "{tag}");
-    assert!(s.occluded(&r, &mut NoCounters), "{tag}");
-}
-
-#[test]
-fn known_answers_fast_and_robust_all_qualities() {
-    let dev = device();
+fn known_answers_fast_and_robust_all_qualities<A: Version>() {
+    let Some(dev) = device::<A>("known_answers", &EmbreeConfig::default()) else {
+        return;
+    };
     let scene = two_quads();
     for robust in [false, true] {
         for q in Quality::ALL {
-            let s = EmbreeScene::build(&dev, &scene, q, robust).expect("build");
-            assert_eq!(
-                Accel::name(&s),
-                if robust { "embree-robust" } else { "embree" }
-            );
+            let s = rtc::Scene::build(&dev, &scene, q, robust).expect("build");
+            assert_eq!(Accel::name(&s), A::NAMES[robust as usize]);
             assert_eq!((s.robust(), s.quality()), (robust, q));
-            check_known_answers(&s);
+            check_known_answers(&s, &format!("{} {q}", A::NAMES[robust as usize]));
             assert!(Accel::validate(&s).is_ok());
         }
     }
 }
 
-#[test]
-fn params_record_device_and_build() {
-    let dev = device();
-    let s = EmbreeScene::build(&dev, &two_quads(), Quality::High, true).unwrap();
+fn params_record_device_and_build<A: Version>() {
+    let Some(dev) = device::<A>("params", &EmbreeConfig::default()) else {
+        return;
+    };
+    let s = rtc::Scene::build(&dev, &two_quads(), Quality::High, true).unwrap();
     let p = Accel::params(&s);
     assert_eq!(p["isa"], "avx2");
     assert_eq!(p["threads"], 1);
     assert_eq!(p["quality"], "high");
     assert_eq!(p["robust"], true);
     assert_eq!(p["version"], dev.version_string());
-    assert!(dev.version().is_supported());
+    // A library opened at run time is named; the linked one is not.
+    match dev.api().library_path() {
+        Some(lib) => {
+            assert_eq!(p["library"], lib);
+            assert!(lib.contains("libembree3"), "{lib}");
+        }
+        None => assert!(p.get("library").is_none(), "{p}"),
+    }
+    assert_eq!(A::check_version(dev.version()).ok(), Some(dev.version()));
     assert_eq!(dev.config_string(), "isa=avx2,threads=1");
     let info = serde_json::to_value(s.info()).unwrap();
     assert_eq!(info["device"]["isa"], "avx2");
+    assert_eq!(info["device"]["version"], dev.version_string());
     assert_eq!(info["triangles"], 4);
     assert!(s.build_seconds() >= 0.0);
 }
 
-#[test]
-fn memory_monitor_counts_build() {
-    let dev = device();
+fn memory_monitor_counts_build<A: Version>() {
+    let Some(dev) = device::<A>("memory_monitor", &EmbreeConfig::default()) else {
+        return;
+    };
     // A bigger scene so the BVH is more than a few nodes: a 64x64 grid of quads.
-    let n = 64u32;
-    let mut p = Vec::new();
-    for j in 0..=n {
-        for i in 0..=n {
-            p.push(Vec3::new(i as f32, j as f32, 0.0));
-        }
-    }
-    let mut t = Vec::new();
-    for j in 0..n {
-        for i in 0..n {
-            let a = j * (n + 1) + i;
-            t.push([a, a + 1, a + n + 2]);
-            t.push([a, a + n + 2, a + n + 1]);
-        }
-    }
-    let scene = Scene::new("grid", p, t).unwrap();
+    let scene = grid(64);
     let before = dev.memory_bytes();
-    let s = EmbreeScene::build(&dev, &scene, Quality::Medium, false).unwrap();
+    let s = rtc::Scene::build(&dev, &scene, Quality::Medium, false).unwrap();
     assert!(s.build_bytes() > 0, "memory monitor saw no allocation");
     assert!(s.info().build_peak_bytes >= s.build_bytes());
     assert!(dev.memory_bytes() >= before + s.build_bytes());
+    assert!(dev.peak_memory_bytes() >= dev.memory_bytes());
     assert_eq!(Accel::stats(&s).bytes, s.build_bytes());
+    assert!(s.build_seconds() >= 0.0);
     let held = dev.memory_bytes();
     drop(s);
     assert!(
@@ -173,9 +94,9 @@ fn memory_monitor_counts_build() {
     );
 }
 
-/// Deterministic rays: from random points above the quads, towards random points on the plane
-/// z = -0.5 spanning a wider area (hits on both quads, and misses).
-fn rays(count: usize) -> Vec<Ray> {
+/// Deterministic rays from random points above the quads towards random points on the plane
+/// z = -2 spanning a wider area (hits on both quads, and misses).
+fn rays_wide(count: usize) -> Vec<Ray> {
     let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut next = || {
         state = state
@@ -192,106 +113,160 @@ fn rays(count: usize) -> Vec<Ray> {
         .collect()
 }
 
-#[test]
-fn packets_agree_with_single_rays() {
-    let dev = device();
+/// Deterministic rays from just above the quads towards a wider area at z = -0.5 (hits on the
+/// front quad, misses).
+fn rays_near(count: usize) -> Vec<Ray> {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    (0..count)
+        .map(|_| {
+            let o = Vec3::new(next() * 1.2 - 0.1, next() * 1.2 - 0.1, 1.0);
+            let target = Vec3::new(next() * 2.0 - 0.5, next() * 2.0 - 0.5, -0.5);
+            Ray::new(o, target - o, 0.0, f32::INFINITY)
+        })
+        .collect()
+}
+
+fn packets_agree_with_single_rays<A: Version>() {
+    let Some(dev) = device::<A>("packets", &EmbreeConfig::default()) else {
+        return;
+    };
     let scene = two_quads();
-    let rs = rays(1000 + 13); // a tail packet for every width
-    for robust in [false, true] {
-        let s = EmbreeScene::build(&dev, &scene, Quality::Medium, robust).unwrap();
-        let single: Vec<Option<Hit>> = rs.iter().map(|r| s.intersect1(r)).collect();
-        let single_occ: Vec<bool> = rs.iter().map(|r| s.occluded1(r)).collect();
-        let hits = single.iter().filter(|h| h.is_some()).count();
-        assert!(
-            hits > 200 && hits < rs.len() - 100,
-            "test rays should mix hits and misses: {hits}"
-        );
-        for w in [4usize, 8, 16] {
-            let mut out = vec![None; rs.len()];
-            s.intersect_packets(&rs, w, &mut out).unwrap();
-            for (i, (a, b)) in single.iter().zip(&out).enumerate() {
-                match (a, b) {
-                    (None, None) => {}
-                    (Some(a), Some(b)) => {
-                        // Same triangle, same t up to an ulp or two (packet kernels may round
-                        // differently); rays grazing the shared diagonal may pick either side.
-                        assert!(
-                            (a.t - b.t).abs() <= 4.0 * f32::EPSILON * a.t.abs(),
-                            "ray {i} w{w}: {a:?} vs {b:?}"
-                        );
-                        if a.prim != b.prim {
+    // Both sets have a tail packet for every width; each must mix hits and misses.
+    for (set, rs, min_hits, max_hits) in [
+        ("wide", rays_wide(1000 + 13), 200, 1013 - 100),
+        ("near", rays_near(1001), 100, 1000),
+    ] {
+        for (robust, q) in [false, true]
+            .into_iter()
+            .flat_map(|r| [(r, Quality::Medium), (r, Quality::High)])
+        {
+            let s = rtc::Scene::build(&dev, &scene, q, robust).unwrap();
+            let single: Vec<Option<Hit>> = rs.iter().map(|r| s.intersect1(r)).collect();
+            let single_occ: Vec<bool> = rs.iter().map(|r| s.occluded1(r)).collect();
+            let hits = single.iter().filter(|h| h.is_some()).count();
+            assert!(
+                hits > min_hits && hits < max_hits,
+                "{set}: {hits} hits: the set must mix hits and misses"
+            );
+            for w in [4usize, 8, 16] {
+                let tag = format!("{set} width {w} robust={robust} {q}");
+                let mut out = vec![None; rs.len()];
+                s.intersect_packets(&rs, w, &mut out).unwrap();
+                for (i, (a, b)) in single.iter().zip(&out).enumerate() {
+                    match (a, b) {
+                        (None, None) => {}
+                        (Some(a), Some(b)) => {
+                            // Same triangle, same t up to an ulp or two (packet kernels may
+                            // round differently).
+                            assert_eq!(a.prim, b.prim, "{tag} ray {i}: {a:?} vs {b:?}");
                             assert!(
-                                (a.t - b.t).abs() <= 1e-5 && a.prim / 2 == b.prim / 2,
-                                "ray {i} w{w}: {a:?} vs {b:?}"
+                                (a.t - b.t).abs() <= 4.0 * f32::EPSILON * a.t.abs()
+                                    && close(a.t, b.t),
+                                "{tag} ray {i}: {a:?} vs {b:?}"
                             );
                         }
+                        _ => panic!("{tag} ray {i}: single {a:?}, packet {b:?}"),
                     }
-                    _ => panic!("ray {i} width {w}: single {a:?}, packet {b:?} (robust={robust})"),
                 }
+                let mut occ = vec![false; rs.len()];
+                s.occluded_packets(&rs, w, &mut occ).unwrap();
+                assert_eq!(occ, single_occ, "{tag}");
+                // Any-hit agrees with closest-hit.
+                assert!(single.iter().zip(&occ).all(|(h, &o)| h.is_some() == o));
             }
-            let mut occ = vec![false; rs.len()];
-            s.occluded_packets(&rs, w, &mut occ).unwrap();
-            assert_eq!(occ, single_occ, "width {w} robust={robust}");
-            // Any-hit agrees with closest-hit.
-            assert!(single.iter().zip(&occ).all(|(h, &o)| h.is_some() == o));
+            // The DynAccel facade goes through the single-ray path.
+            let mut batch = vec![None; rs.len()];
+            s.intersect_batch(&rs, &mut batch);
+            assert_eq!(batch, single);
         }
-        // The DynAccel facade goes through the single-ray path.
-        let mut batch = vec![None; rs.len()];
-        s.intersect_batch(&rs, &mut batch);
-        assert_eq!(batch, single);
     }
 }
 
-#[test]
-fn packet_argument_errors() {
-    let dev = device();
-    let s = EmbreeScene::build(&dev, &two_quads(), Quality::Low, false).unwrap();
-    let rs = rays(10);
+/// The error of a packet call with `out` slots for `rays` rays.
+fn mismatch(what: &'static str, rays: usize, out: usize) -> Result<(), EmbreeError> {
+    Err(EmbreeError::LengthMismatch { what, rays, out })
+}
+
+fn packet_argument_errors<A: Version>() {
+    let Some(dev) = device::<A>("packet_errors", &EmbreeConfig::default()) else {
+        return;
+    };
+    let s = rtc::Scene::build(&dev, &two_quads(), Quality::Low, false).unwrap();
+    let rs = rays_wide(10);
     let mut out = vec![None; 10];
     assert_eq!(
         s.intersect_packets(&rs, 5, &mut out),
         Err(EmbreeError::BadPacketWidth(5))
     );
     let mut short = vec![None; 9];
-    let e = s.intersect_packets(&rs, 4, &mut short).unwrap_err();
-    assert!(
-        matches!(
-            e,
-            EmbreeError::LengthMismatch {
-                rays: 10,
-                out: 9,
-                ..
-            }
-        ),
-        "{e:?}"
+    let closest = "intersect_packets";
+    assert_eq!(
+        s.intersect_packets(&rs, 4, &mut short),
+        mismatch(closest, 10, 9)
+    );
+    // A wrong length is reported before a wrong width.
+    assert_eq!(
+        s.intersect_packets(&rs, 5, &mut short),
+        mismatch(closest, 10, 9)
+    );
+    assert_eq!(
+        s.intersect_packets_n::<8>(&rs, &mut out[1..]),
+        mismatch(closest, 10, 9)
     );
     let mut occ = vec![false; 10];
     assert_eq!(
         s.occluded_packets(&rs, 32, &mut occ),
         Err(EmbreeError::BadPacketWidth(32))
     );
+    let any = "occluded_packets";
+    assert_eq!(
+        s.occluded_packets(&rs, 16, &mut occ[2..]),
+        mismatch(any, 10, 8)
+    );
+    assert_eq!(
+        s.occluded_packets_n::<4>(&rs[1..], &mut occ),
+        mismatch(any, 9, 10)
+    );
     // Empty input is fine.
     s.intersect_packets(&[], 16, &mut []).unwrap();
+    s.occluded_packets(&[], 4, &mut []).unwrap();
 }
 
-#[test]
-fn bad_isa_refused_before_embree() {
+fn bad_isa_refused_before_embree<A: Version>() {
+    let Some(lib) = A::library("bad_isa") else {
+        return;
+    };
     for isa in ["avx3", "AVX2", "", "avx2,threads=8"] {
         let cfg = EmbreeConfig {
             isa: isa.into(),
             ..EmbreeConfig::default()
         };
-        let e = EmbreeDevice::new(&cfg).unwrap_err();
+        let e = Device::with_library(lib.clone(), &cfg).unwrap_err();
         assert!(
-            matches!(e, EmbreeError::BadConfig { key: "isa", .. }),
+            matches!(
+                A::embree_error(&e),
+                Some(EmbreeError::BadConfig { key: "isa", .. })
+            ),
             "{isa:?}: {e:?}"
         );
-        assert!(e.to_string().contains("expected one of"), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("expected one of") && msg.contains(isa),
+            "{msg}"
+        );
     }
 }
 
-#[test]
-fn every_supported_isa_gives_the_same_answers() {
+fn every_supported_isa_gives_the_same_answers<A: Version>() {
+    let Some(lib) = A::library("every_isa") else {
+        return;
+    };
     let scene = two_quads();
     let mut tried = 0;
     for &isa in ISAS {
@@ -299,27 +274,181 @@ fn every_supported_isa_gives_the_same_answers() {
             continue; // this CPU lacks it
         }
         tried += 1;
-        let dev = EmbreeDevice::new(&EmbreeConfig {
-            isa: isa.into(),
-            ..EmbreeConfig::default()
-        })
-        .unwrap_or_else(|e| panic!("isa {isa}: {e}"));
-        assert_eq!(dev.isa(), isa);
-        let s = EmbreeScene::build(&dev, &scene, Quality::Medium, false).unwrap();
-        check_known_answers(&s);
+        for threads in [1, 2] {
+            let dev = Device::with_library(
+                lib.clone(),
+                &EmbreeConfig {
+                    isa: isa.into(),
+                    threads,
+                    ..EmbreeConfig::default()
+                },
+            )
+            .unwrap_or_else(|e| panic!("isa {isa}: {e}"));
+            // Pinned in the config string and recorded as configured.
+            assert_eq!(dev.config_string(), format!("isa={isa},threads={threads}"));
+            assert_eq!((dev.isa(), dev.threads()), (isa, threads));
+            assert_eq!(dev.info().isa, isa);
+            let s = rtc::Scene::build(&dev, &scene, Quality::Medium, false).unwrap();
+            check_known_answers(&s, &format!("{} isa={isa} threads={threads}", A::NAMES[0]));
+        }
     }
     assert!(tried >= 1);
 }
 
+fn scene_is_shareable_across_threads<A: Version>() {
+    let Some(dev) = device::<A>("shareable", &EmbreeConfig::default()) else {
+        return;
+    };
+    let s =
+        std::sync::Arc::new(rtc::Scene::build(&dev, &two_quads(), Quality::Medium, false).unwrap());
+    let rs = rays_wide(400);
+    let expect: Vec<Option<Hit>> = rs.iter().map(|r| s.intersect1(r)).collect();
+    std::thread::scope(|sc| {
+        for _ in 0..2 {
+            let s = s.clone();
+            let (rs, expect) = (&rs, &expect);
+            sc.spawn(move || {
+                let got: Vec<Option<Hit>> = rs.iter().map(|r| s.intersect1(r)).collect();
+                assert_eq!(&got, expect);
+            });
+        }
+    });
+    drop(dev); // the scene keeps the device alive
+    assert!(s.intersect1(&down(0.75, 0.25)).is_some());
+}
+
+fn assert_intact(guard: &[u8], what: &str) {
+    assert!(guard.iter().all(|&b| b == SENTINEL), "{what}: {guard:?}");
+}
+
+/// Sentinel bytes after every padded struct (and context) the wrapper hands Embree stay
+/// intact, and the hit lands in the fields declared for it.
+fn guard_bytes_after_every_struct_stay_intact<A: Version>() {
+    let Some(dev) = device::<A>("guard_bytes", &high()) else {
+        return;
+    };
+    let scene = two_quads();
+    for robust in [false, true] {
+        for q in [Quality::Medium, Quality::High] {
+            let s = rtc::Scene::build(&dev, &scene, q, robust).unwrap();
+            // rtcIntersect1: hit written, guard and context guard untouched.
+            for (x, y, prim) in [(0.75, 0.25, 0), (0.25, 0.75, 1)] {
+                let mut rh = PaddedRayHit1::<A::Hit1>::new(&down(x, y));
+                rh.guard = [SENTINEL; GUARD_1];
+                A::inst_prim_ids(&mut rh.rayhit.hit).fill(MARK);
+                let mut ctx = A::sentinel_context();
+                s.intersect1_raw(&mut rh, &mut ctx);
+                let core = rh.rayhit.hit.core();
+                assert_eq!((core.geom_id, core.prim_id), (0, prim), "robust={robust}");
+                assert!(near1(rh.rayhit.ray.tfar), "{}", rh.rayhit.ray.tfar);
+                assert_intact(&rh.guard, "rtcIntersect1 wrote past RTCRayHit");
+                assert_intact(A::context_guard(&ctx), "past the context");
+                // Embree 4.4 writes instPrimID (invalid: no instance) into the slot declared
+                // for it.
+                assert!(
+                    A::inst_prim_ids(&mut rh.rayhit.hit)
+                        .iter()
+                        .all(|&i| i == INVALID_ID),
+                    "{:?}",
+                    rh.rayhit.hit
+                );
+            }
+            // rtcOccluded1.
+            for (x, y) in [(0.25, 0.75), (0.5, 0.2)] {
+                let mut r = PaddedRay1 {
+                    ray: Ray1::from(&down(x, y)),
+                    guard: [SENTINEL; GUARD_1],
+                };
+                let mut ctx = A::sentinel_context();
+                s.occluded1_raw(&mut r, &mut ctx);
+                assert_eq!(r.ray.tfar, f32::NEG_INFINITY);
+                assert_intact(&r.guard, "rtcOccluded1 wrote past RTCRay");
+                assert_intact(A::context_guard(&ctx), "past the context");
+            }
+            // Packets 4, 8, 16 with the last lane inactive.
+            check_packet::<A, 4>(&s);
+            check_packet::<A, 8>(&s);
+            check_packet::<A, 16>(&s);
+        }
+    }
+}
+
+fn check_packet<A: Version, const N: usize>(s: &rtc::Scene<A>)
+where
+    Lanes<N>: Width,
+{
+    let mut p = Box::<RayHitN<A::HitN<N>, N>>::default();
+    p.guard = [SENTINEL; GUARD_N];
+    let rays: Vec<Ray> = (0..N)
+        .map(|i| down(0.3 + 0.4 * (i as f32 / N as f32), 0.1))
+        .collect();
+    p.ray.fill(&rays);
+    for level in A::inst_prim_ids_n(&mut p.hit) {
+        *level = [MARK; N];
+    }
+    let valid = ValidN::<N>::first(N - 1);
+    let last = N - 1;
+    let keeps_inactive = N < 16 || A::KEEPS_INACTIVE_LANES_16;
+    let mut ctx = A::sentinel_context();
+    s.intersect_packet_raw(&valid, &mut p, &mut ctx);
+    let core = *p.hit.core();
+    for i in 0..last {
+        assert_eq!((core.geom_id[i], core.prim_id[i]), (0, 0), "N={N} lane {i}");
+        assert!(near1(p.ray.tfar[i]), "N={N} lane {i}: {}", p.ray.tfar[i]);
+    }
+    for level in A::inst_prim_ids_n(&mut p.hit) {
+        assert!(
+            level[..last].iter().all(|&i| i == INVALID_ID),
+            "N={N}: {level:?}"
+        );
+        if keeps_inactive {
+            assert_eq!(level[last], MARK, "N={N}: inactive lane written");
+        }
+    }
+    if keeps_inactive {
+        assert_eq!(
+            (core.geom_id[last], p.ray.tfar[last]),
+            (INVALID_ID, f32::INFINITY),
+            "N={N}: inactive lane written"
+        );
+    }
+    assert_intact(
+        &p.guard,
+        &format!("rtcIntersect{N} wrote past RTCRayHit{N}"),
+    );
+    assert_intact(A::context_guard(&ctx), "past the context");
+
+    let mut o = Box::<PaddedRayN<N>>::default();
+    o.ray = p.ray;
+    o.ray.tfar = [f32::INFINITY; N];
+    o.guard = [SENTINEL; GUARD_N];
+    let mut ctx = A::sentinel_context();
+    s.occluded_packet_raw(&valid, &mut o, &mut ctx);
+    assert!(
+        o.ray.tfar[..last].iter().all(|&t| t == f32::NEG_INFINITY),
+        "N={N}: {:?}",
+        o.ray.tfar
+    );
+    if keeps_inactive {
+        assert_eq!(
+            o.ray.tfar[last],
+            f32::INFINITY,
+            "N={N}: inactive lane written"
+        );
+    }
+    assert_intact(&o.guard, &format!("rtcOccluded{N} wrote past RTCRay{N}"));
+    assert_intact(A::context_guard(&ctx), "past the context");
+}
+
 #[test]
-fn embree_errors_reach_the_error_callback() {
-    let dev = device();
+fn embree4_errors_reach_the_error_callback() {
+    let dev = EmbreeDevice::new(&EmbreeConfig::default()).expect("Embree device");
     assert!(dev.take_errors().is_empty());
     // Scenes accept only low/medium/high: REFIT is an error Embree reports through the error
     // callback the wrapper installed.
     // SAFETY: raw calls on a live device; the scene is released before returning.
     unsafe {
-        let s = embree4_sys::rtcNewScene(dev.raw());
+        let s = embree4_sys::rtcNewScene(dev.raw() as embree4_sys::RTCDevice);
         embree4_sys::rtcSetSceneBuildQuality(s, embree4_sys::RTCBuildQuality::REFIT);
         embree4_sys::rtcReleaseScene(s);
     }
@@ -351,26 +480,4 @@ fn embree_errors_reach_the_error_callback() {
 fn nan_scene_refused_before_embree() {
     let p = vec![Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 0.0), Vec3::Y];
     assert!(Scene::new("nan", p, vec![[0, 1, 2]]).is_err());
-}
-
-#[test]
-fn scene_is_shareable_across_threads() {
-    let dev = device();
-    let s = std::sync::Arc::new(
-        EmbreeScene::build(&dev, &two_quads(), Quality::Medium, false).unwrap(),
-    );
-    let rs = rays(400);
-    let expect: Vec<Option<Hit>> = rs.iter().map(|r| s.intersect1(r)).collect();
-    std::thread::scope(|sc| {
-        for _ in 0..2 {
-            let s = s.clone();
-            let (rs, expect) = (&rs, &expect);
-            sc.spawn(move || {
-                let got: Vec<Option<Hit>> = rs.iter().map(|r| s.intersect1(r)).collect();
-                assert_eq!(&got, expect);
-            });
-        }
-    });
-    drop(dev); // the scene keeps the device alive
-    assert!(s.intersect1(&down(0.75, 0.25)).is_some());
 }

@@ -2,14 +2,15 @@
 //! 2-D generator, every ray kind in the plane z = 0; and the 3-D brute force on the extrusion
 //! against the 2-D brute force (the wall kernel), which ties the 2-D reference to the 3-D one.
 
-use accel_core::accel::{par_intersect, par_occluded};
+mod common;
+
 use accel_core::rays::{generate, RayKind};
 use accel_core::structures::bruteforce::{BruteForce, BruteForceParams};
 use accel_core::structures::bruteforce2d::{SegmentBruteForce, SegmentBruteForceParams};
 use accel_core::structures::quadtree::{Placement, QuadParams, QuadTree};
-use accel_core::{Build, DynAccel, Scene, Watertight};
-use oracle::compare::{compare_any, compare_closest, Comparison, Tolerance};
-use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene, Quality};
+use accel_core::{Build, Scene, Watertight};
+use common::compare;
+use oracle::embree::{EmbreeDevice, EmbreeScene, Quality};
 use std::sync::Arc;
 
 const SCENES: [&str; 4] = [
@@ -20,43 +21,11 @@ const SCENES: [&str; 4] = [
 ];
 
 fn device() -> EmbreeDevice {
-    EmbreeDevice::new(&EmbreeConfig {
-        isa: "avx2".into(),
-        threads: 1,
-        quality: Quality::High,
-        robust: false,
-    })
-    .expect("Embree device")
+    EmbreeDevice::new(&common::high()).expect("Embree device")
 }
 
 fn scene(spec: &str) -> Arc<Scene> {
     Arc::new(accel_core::procedural::generate(spec).unwrap_or_else(|e| panic!("{spec}: {e}")))
-}
-
-fn compare(
-    name: &str,
-    scene: &Scene,
-    rays: &accel_core::rays::RaySet,
-    ours: &dyn DynAccel,
-    theirs: &dyn DynAccel,
-) -> Comparison {
-    if rays.any_hit {
-        compare_any(
-            name,
-            &rays.rays,
-            &par_occluded(ours, &rays.rays),
-            &par_occluded(theirs, &rays.rays),
-        )
-    } else {
-        compare_closest(
-            name,
-            scene,
-            &rays.rays,
-            &par_intersect(ours, &rays.rays),
-            &par_intersect(theirs, &rays.rays),
-            &Tolerance::for_scene(scene),
-        )
-    }
 }
 
 #[test]

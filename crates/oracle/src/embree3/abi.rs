@@ -1,5 +1,6 @@
 //! The Embree 3.x (3.13.5) structs the Embree 3 oracle hands to the library, declared by hand
-//! from `include/embree3/rtcore_{common,ray,scene}.h` of tag v3.13.5, with trailing guard bytes.
+//! from `include/embree3/rtcore_{common,ray,scene}.h` of tag v3.13.5; the containers of
+//! [`crate::rtc::abi`] add trailing guard bytes.
 //!
 //! Differences from Embree 4 that matter here:
 //! - `RTCHit` is `RTC_ALIGN(16)` and has no `instPrimID`: 28 bytes of fields, 32 with padding,
@@ -9,120 +10,74 @@
 //!   be initialised by `rtcInitIntersectContext`, an inline function in the header: done in Rust
 //!   by [`IntersectContext::new`].
 //!
-//! `RTCRay` and `RTCRayN` are the same in 3.13.5 as in 4.4 (48 bytes; structure of arrays), so
-//! the Embree 4 oracle's [`Ray1`] and [`RayN`] are reused. `RTC_MAX_INSTANCE_LEVEL_COUNT` is 1
-//! and `RTC_MIN_WIDTH` is off in the default build (Debian's); were either different, the fields
-//! written would move *into* the guard, never past it, and the guard test would fail.
+//! `RTCRay` and `RTCRayN` are the same in 3.13.5 as in 4.4 (48 bytes; structure of arrays), and
+//! so are the hit fields read back ([`HitCore`]): both are shared with Embree 4 through
+//! [`crate::rtc::abi`]. `RTC_MAX_INSTANCE_LEVEL_COUNT` is 1 and `RTC_MIN_WIDTH` is off in the
+//! default build (Debian's); were either different, the fields written would move *into* the
+//! guard, never past it, and the guard test would fail.
 //!
-//! `tests/embree3_oracle.rs` fills every guard with sentinel bytes and checks that Embree 3
-//! leaves them alone.
+//! The guard test of `tests/embree_oracle.rs` fills every guard with sentinel bytes and checks
+//! that Embree 3 leaves them alone.
 
-pub use crate::embree::abi::{Ray1, RayN, ValidN, INVALID_ID};
+use crate::rtc::abi::{self as shared, HitCore, HitCoreN};
 use std::os::raw::c_void;
 
-/// Bytes of unused room after a single ray/hit or a context.
-pub const GUARD_1: usize = 64;
-/// Bytes of unused room after a packet (two more 16-lane `u32` arrays and more).
-pub const GUARD_N: usize = 4 * 16 * 2 + 64;
+pub use crate::rtc::abi::{
+    PaddedRay1, PaddedRayN, Ray1, RayN, ValidN, GUARD_1, GUARD_N, INVALID_ID,
+};
+
 /// `RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT` (= `NONE` = 0), what `rtcInitIntersectContext` sets.
 pub const CONTEXT_FLAG_INCOHERENT: u32 = 0;
 
 /// `RTCHit` of Embree 3.x: 16-byte aligned, 32 bytes.
 #[repr(C, align(16))]
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct Hit1 {
-    /// Unnormalised geometric normal x.
-    pub ng_x: f32,
-    /// Unnormalised geometric normal y.
-    pub ng_y: f32,
-    /// Unnormalised geometric normal z.
-    pub ng_z: f32,
-    /// Barycentric weight of vertex 1.
-    pub u: f32,
-    /// Barycentric weight of vertex 2.
-    pub v: f32,
-    /// Primitive (triangle) id.
-    pub prim_id: u32,
-    /// Geometry id ([`INVALID_ID`] when there is no hit).
-    pub geom_id: u32,
+    /// Ng, u, v, primID, geomID.
+    pub core: HitCore,
     /// Instance id per instance level (`RTC_MAX_INSTANCE_LEVEL_COUNT` = 1).
     pub inst_id: [u32; 1],
 }
 
-/// `RTCRayHit` of Embree 3.x: 80 bytes.
-#[repr(C, align(16))]
-#[derive(Clone, Copy, Debug, Default)]
-pub struct RayHit1 {
-    /// The ray.
-    pub ray: Ray1,
-    /// The hit.
-    pub hit: Hit1,
-}
-
-/// A [`RayHit1`] followed by [`GUARD_1`] bytes Embree must never touch.
-#[repr(C, align(16))]
-#[derive(Clone, Copy, Debug)]
-pub struct PaddedRayHit1 {
-    /// The ray and hit handed to `rtcIntersect1`.
-    pub rayhit: RayHit1,
-    /// Unused room.
-    pub guard: [u8; GUARD_1],
-}
-
-/// A [`Ray1`] followed by [`GUARD_1`] bytes, for `rtcOccluded1`.
-#[repr(C, align(16))]
-#[derive(Clone, Copy, Debug)]
-pub struct PaddedRay1 {
-    /// The ray handed to `rtcOccluded1`.
-    pub ray: Ray1,
-    /// Unused room.
-    pub guard: [u8; GUARD_1],
+impl Default for Hit1 {
+    /// Every id invalid, normal and barycentrics zero.
+    fn default() -> Self {
+        Hit1 {
+            core: HitCore::default(),
+            inst_id: [INVALID_ID],
+        }
+    }
 }
 
 /// `RTCHitN` of Embree 3.x for `N` = 4, 8 or 16 lanes (`8·4·N` bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct HitN<const N: usize> {
-    /// Normal x per lane.
-    pub ng_x: [f32; N],
-    /// Normal y per lane.
-    pub ng_y: [f32; N],
-    /// Normal z per lane.
-    pub ng_z: [f32; N],
-    /// Barycentric u per lane.
-    pub u: [f32; N],
-    /// Barycentric v per lane.
-    pub v: [f32; N],
-    /// Primitive id per lane.
-    pub prim_id: [u32; N],
-    /// Geometry id per lane.
-    pub geom_id: [u32; N],
+    /// Ng, u, v, primID, geomID per lane.
+    pub core: HitCoreN<N>,
     /// Instance id per level and lane.
     pub inst_id: [[u32; N]; 1],
 }
 
-/// `RTCRayHitN` of Embree 3.x followed by [`GUARD_N`] unused bytes; 64-byte aligned (covers the
-/// 16/32/64-byte alignment of `RTCRayHit4/8/16`).
-#[repr(C, align(64))]
-#[derive(Clone, Copy, Debug)]
-pub struct RayHitN<const N: usize> {
-    /// The rays.
-    pub ray: RayN<N>,
-    /// The hits.
-    pub hit: HitN<N>,
-    /// Unused room.
-    pub guard: [u8; GUARD_N],
+impl<const N: usize> Default for HitN<N> {
+    /// Every lane as [`Hit1::default`].
+    fn default() -> Self {
+        HitN {
+            core: HitCoreN::default(),
+            inst_id: [[INVALID_ID; N]; 1],
+        }
+    }
 }
 
-/// `RTCRayN` followed by [`GUARD_N`] unused bytes, for `rtcOccludedN`; 64-byte aligned.
-#[repr(C, align(64))]
-#[derive(Clone, Copy, Debug)]
-pub struct PaddedRayN<const N: usize> {
-    /// The rays.
-    pub ray: RayN<N>,
-    /// Unused room.
-    pub guard: [u8; GUARD_N],
-}
+shared::hit_layouts!(Hit1, HitN);
+
+/// `RTCRayHit` of Embree 3.x: 80 bytes.
+pub type RayHit1 = shared::RayHit1<Hit1>;
+/// A [`RayHit1`] followed by [`GUARD_1`] bytes Embree must never touch.
+pub type PaddedRayHit1 = shared::PaddedRayHit1<Hit1>;
+/// `RTCRayHitN` of Embree 3.x followed by [`GUARD_N`] unused bytes; 64-byte aligned (covers the
+/// 16/32/64-byte alignment of `RTCRayHit4/8/16`).
+pub type RayHitN<const N: usize> = shared::RayHitN<HitN<N>, N>;
 
 /// `RTCIntersectContext` of the 3.x API (default build: `RTC_MAX_INSTANCE_LEVEL_COUNT` = 1,
 /// no `RTC_MIN_WIDTH`): flags, filter function, instance id stack.
@@ -167,61 +122,10 @@ impl Default for IntersectContext {
 }
 
 impl Default for PaddedContext {
+    /// An initialised context and a zero guard (what every wrapper query passes).
     fn default() -> Self {
         PaddedContext {
             context: IntersectContext::new(),
-            guard: [0; GUARD_1],
-        }
-    }
-}
-
-impl<const N: usize> Default for HitN<N> {
-    fn default() -> Self {
-        HitN {
-            ng_x: [0.0; N],
-            ng_y: [0.0; N],
-            ng_z: [0.0; N],
-            u: [0.0; N],
-            v: [0.0; N],
-            prim_id: [INVALID_ID; N],
-            geom_id: [INVALID_ID; N],
-            inst_id: [[INVALID_ID; N]; 1],
-        }
-    }
-}
-
-impl<const N: usize> Default for RayHitN<N> {
-    fn default() -> Self {
-        RayHitN {
-            ray: RayN::default(),
-            hit: HitN::default(),
-            guard: [0; GUARD_N],
-        }
-    }
-}
-
-impl<const N: usize> Default for PaddedRayN<N> {
-    fn default() -> Self {
-        PaddedRayN {
-            ray: RayN::default(),
-            guard: [0; GUARD_N],
-        }
-    }
-}
-
-impl Default for PaddedRayHit1 {
-    fn default() -> Self {
-        PaddedRayHit1 {
-            rayhit: RayHit1::default(),
-            guard: [0; GUARD_1],
-        }
-    }
-}
-
-impl Default for PaddedRay1 {
-    fn default() -> Self {
-        PaddedRay1 {
-            ray: Ray1::default(),
             guard: [0; GUARD_1],
         }
     }
@@ -237,14 +141,19 @@ mod tests {
         assert_eq!(size_of::<Ray1>(), 48);
         assert_eq!(size_of::<Hit1>(), 32);
         assert_eq!(align_of::<Hit1>(), 16);
-        assert_eq!(offset_of!(Hit1, prim_id), 20);
-        assert_eq!(offset_of!(Hit1, geom_id), 24);
+        assert_eq!(offset_of!(Hit1, core) + offset_of!(HitCore, prim_id), 20);
+        assert_eq!(offset_of!(Hit1, core) + offset_of!(HitCore, geom_id), 24);
         assert_eq!(offset_of!(Hit1, inst_id), 28);
         assert_eq!(offset_of!(RayHit1, hit), 48);
         assert_eq!(size_of::<RayHit1>(), 80);
         assert_eq!(offset_of!(PaddedRayHit1, guard), 80);
         assert_eq!(size_of::<PaddedRayHit1>(), 80 + GUARD_1);
         assert_eq!(offset_of!(PaddedRay1, guard), 48);
+        let h = Hit1::default();
+        assert_eq!(
+            (h.core.geom_id, h.core.prim_id, h.inst_id),
+            (INVALID_ID, INVALID_ID, [INVALID_ID])
+        );
     }
 
     #[test]
@@ -267,8 +176,15 @@ mod tests {
             assert_eq!(size_of::<RayN<N>>(), 12 * lane);
             assert_eq!(size_of::<HitN<N>>(), 8 * lane);
             assert_eq!(offset_of!(RayHitN<N>, hit), 12 * lane);
-            assert_eq!(offset_of!(HitN<N>, prim_id), 5 * lane);
-            assert_eq!(offset_of!(HitN<N>, geom_id), 6 * lane);
+            assert_eq!(
+                offset_of!(HitN<N>, core) + offset_of!(HitCoreN<N>, prim_id),
+                5 * lane
+            );
+            assert_eq!(
+                offset_of!(HitN<N>, core) + offset_of!(HitCoreN<N>, geom_id),
+                6 * lane
+            );
+            assert_eq!(offset_of!(HitN<N>, inst_id), 7 * lane);
             assert_eq!(offset_of!(RayHitN<N>, guard), 20 * lane);
             assert!(size_of::<RayHitN<N>>() >= 20 * lane + GUARD_N);
             assert_eq!(offset_of!(PaddedRayN<N>, guard), 12 * lane);
