@@ -347,7 +347,7 @@ pub(crate) use sealed::Sealed;
 /// Implementors promise that each method calls the Embree function its documentation names, of
 /// the library the value stands for, with that version's true signature; that [`Self::Hit1`],
 /// [`Self::HitN`] and [`Self::Context`] have exactly the layouts that version reads and writes
-/// (Embree then writes nothing past a padded struct's fields into its guard); and that the
+/// (so Embree never writes into the guard bytes of the padded containers); and that the
 /// library stays loaded while any value of the implementing type exists. The callers' part is in
 /// each method's `# Safety`: live handles of this same value's library, created by it.
 pub unsafe trait EmbreeApi: Sealed + fmt::Debug + Send + Sync + Sized + 'static {
