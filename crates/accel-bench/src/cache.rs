@@ -32,8 +32,9 @@
 //! compile time with `include_str!` ([`Reference::code_digest`]): a change to one of them makes a
 //! new key, so stale answers are never read, only left behind (`rm -rf .cache/references` clears
 //! them). The lists are explicit: **a new source file that the answers depend on must be added to
-//! its list** (a test fails when a file appears in `exact/`, `structures/bruteforce/` or
-//! `oracle/src/embree/` that is neither listed nor named as not answer-defining).
+//! its list** (a test fails when a file appears in `exact/`, `structures/bruteforce/`,
+//! `oracle/src/embree/` or `oracle/src/rtc/` that is neither listed nor named as not
+//! answer-defining).
 
 use crate::trace::Answers;
 use accel_core::{Hit, Ray};
@@ -74,8 +75,15 @@ const COMMON_SOURCES: &[(&str, &str)] = &[
     ),
 ];
 
-/// Embree's answers depend on the library (its identity string) and on our ABI layer only.
+/// Embree's answers depend on the library (its identity string) and on our wrapper only: the
+/// version-generic one (`rtc`: the queries, the rays handed over, the hits read back) and its
+/// Embree 4 binding and layouts (`embree`). Only Embree 4's answers are cached.
 const EMBREE_SOURCES: &[(&str, &str)] = &[
+    ("oracle/src/rtc.rs", include_str!("../../oracle/src/rtc.rs")),
+    (
+        "oracle/src/rtc/abi.rs",
+        include_str!("../../oracle/src/rtc/abi.rs"),
+    ),
     (
         "oracle/src/embree.rs",
         include_str!("../../oracle/src/embree.rs"),
@@ -785,6 +793,7 @@ mod tests {
             "accel-core/src/exact",
             "accel-core/src/structures/bruteforce",
             "oracle/src/embree",
+            "oracle/src/rtc",
         ] {
             for e in std::fs::read_dir(Path::new(crates).join(folder)).unwrap() {
                 let name = format!("{folder}/{}", e.unwrap().file_name().to_string_lossy());
