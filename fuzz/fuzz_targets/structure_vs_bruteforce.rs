@@ -67,11 +67,11 @@ fuzz_target!(|data: &[u8]| {
     let mut brute = Vec::new();
     for kernel in ["mt", "watertight"] {
         let spec = format!("bruteforce:kernel={kernel}").parse().unwrap();
-        let bf = accel_core::spec::build_spec(&spec, scene.clone()).unwrap();
+        let bf = accel_core::registry::build_spec(&spec, scene.clone()).unwrap();
         brute.push((kernel, Answers::of(bf.as_ref(), &rays)));
     }
     for spec in default_specs() {
-        let Ok(accel) = accel_core::spec::build_spec(&spec, scene.clone()) else {
+        let Ok(accel) = accel_core::registry::build_spec(&spec, scene.clone()) else {
             continue;
         };
         let name = spec_string(&spec);

@@ -62,7 +62,7 @@ fn bench_build(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     for scene in scenes() {
         g.bench_with_input(BenchmarkId::new("kdtree", scene.name()), &scene, |b, s| {
-            b.iter(|| black_box(accel_core::spec::build_spec(&spec, s.clone()).unwrap()))
+            b.iter(|| black_box(accel_core::registry::build_spec(&spec, s.clone()).unwrap()))
         });
         g.bench_with_input(
             BenchmarkId::new("embree-high", scene.name()),
@@ -83,7 +83,7 @@ fn bench_trace(c: &mut Criterion) {
         let mut g = c.benchmark_group(group);
         g.sample_size(10).measurement_time(Duration::from_secs(10));
         for scene in scenes() {
-            let kd = accel_core::spec::build_spec(&spec, scene.clone()).unwrap();
+            let kd = accel_core::registry::build_spec(&spec, scene.clone()).unwrap();
             let em = EmbreeScene::build(&dev, &scene, Quality::High, false).unwrap();
             let rays = generate(kind, &scene, ray_count(), 1, kd.as_ref()).unwrap();
             g.throughput(Throughput::Elements(rays.rays.len() as u64));

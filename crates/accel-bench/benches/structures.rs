@@ -6,7 +6,7 @@
 //! `cargo bench -p accel-bench --bench structures -- closest/bunny_lowres` one group (criterion
 //! filters by name); `-- --test` runs every benchmark once (a smoke test).
 //!
-//! - **Structures** come from the registry (`accel_core::spec::structures()`), each with its
+//! - **Structures** come from the registry (`accel_core::registry::structures()`), each with its
 //!   default spec, so a newly registered structure takes part without touching this file. One
 //!   that answers `BuildError::NotApplicable` for a scene (the 2-D structures on meshes) is
 //!   skipped, with a note on stderr. Brute-force references (names starting with `bruteforce`)
@@ -37,7 +37,7 @@
 //! No timing is asserted anywhere; the numbers are criterion's.
 
 use accel_core::rays::{generate_with, RayConfig, RayKind, RaySet};
-use accel_core::spec::{build_spec, structures};
+use accel_core::registry::{build_spec, structures};
 use accel_core::{AccelSpec, BuildError, DynAccel, Hit, Scene, SpecError};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use oracle::embree::{EmbreeConfig, EmbreeDevice, EmbreeScene, Quality};

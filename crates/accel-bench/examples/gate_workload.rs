@@ -40,7 +40,7 @@ use std::sync::Arc;
 /// The build, alone: what `--toggle-collect='gate_workload::gate_build'` counts.
 #[inline(never)]
 fn gate_build(spec: &AccelSpec, scene: Arc<Scene>) -> Result<Box<dyn DynAccel>, SpecError> {
-    accel_core::spec::build_spec(spec, scene)
+    accel_core::registry::build_spec(spec, scene)
 }
 
 /// The trace, alone: every ray of the set, closest hit into `hits` or any hit into `occluded`
@@ -62,11 +62,11 @@ fn gate_trace(
 
 /// The harness's ray generator: the default kd-tree, else brute force.
 fn ray_generator(scene: &Arc<Scene>) -> Result<Box<dyn DynAccel>, SpecError> {
-    match accel_core::spec::build_spec(&"kdtree".parse()?, scene.clone()) {
+    match accel_core::registry::build_spec(&"kdtree".parse()?, scene.clone()) {
         Err(SpecError::Build {
             error: BuildError::NotApplicable(_),
             ..
-        }) => accel_core::spec::build_spec(&"bruteforce".parse()?, scene.clone()),
+        }) => accel_core::registry::build_spec(&"bruteforce".parse()?, scene.clone()),
         other => other,
     }
 }

@@ -37,9 +37,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let count: usize = args[4].parse()?;
     let repeats: usize = args.get(5).map(|r| r.parse()).transpose()?.unwrap_or(1);
     let t = Instant::now();
-    let acc = accel_core::spec::build_spec(&spec, scene.clone())?;
+    let acc = accel_core::registry::build_spec(&spec, scene.clone())?;
     let build = t.elapsed().as_secs_f64();
-    let gen = accel_core::spec::build_spec(&"kdtree".parse()?, scene.clone())?;
+    let gen = accel_core::registry::build_spec(&"kdtree".parse()?, scene.clone())?;
     let set = accel_core::rays::generate(kind, &scene, count, 1, gen.as_ref())?;
     let t = Instant::now();
     let mut hits = 0;

@@ -33,7 +33,7 @@ use std::sync::Arc;
 
 pub use crate::specs::register;
 pub use crate::validate::{CheckOptions, ValidateReport};
-pub use accel_core::spec::{Registry, StructureInfo};
+pub use accel_core::registry::{Registry, StructureInfo};
 
 /// A ray set with the name of the structure that generated its secondary rays' origins.
 pub struct Rays {

@@ -2,7 +2,8 @@
 //! peers (third-party crates, [`peers`]) and anything registered through [`register`] (a user's
 //! own structure, a test's adapter) before or while the harness runs.
 
-use accel_core::spec::{AccelSpec, Registry, SpecError, StructureInfo};
+use accel_core::registry::{Registry, StructureInfo};
+use accel_core::spec::{AccelSpec, SpecError};
 use accel_core::{DynAccel, Scene};
 use std::sync::{Arc, OnceLock, RwLock};
 

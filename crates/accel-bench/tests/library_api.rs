@@ -8,7 +8,8 @@ mod own_structure;
 
 use accel_bench::api;
 use accel_core::accel::{Accel, BuildStats, Counters};
-use accel_core::spec::{SpecError, StructureInfo};
+use accel_core::registry::StructureInfo;
+use accel_core::spec::SpecError;
 use accel_core::{DynAccel, Hit, Ray, Scene};
 use std::sync::Arc;
 

@@ -1,7 +1,7 @@
 //! Build a structure spec over a scene (OBJ path or procedural spec) and print build time,
 //! statistics and the validate() verdict: `cargo run --release --example accel_stats -- SCENE SPEC...`.
 
-use accel_core::spec::build_spec;
+use accel_core::registry::build_spec;
 use accel_core::{AccelSpec, Scene};
 use std::sync::Arc;
 use std::time::Instant;

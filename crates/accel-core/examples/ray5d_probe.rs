@@ -30,12 +30,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         camera: r.camera,
         light: None,
     };
-    let gen = accel_core::spec::build_spec(&"kdtree".parse::<AccelSpec>()?, scene.clone())?;
+    let gen = accel_core::registry::build_spec(&"kdtree".parse::<AccelSpec>()?, scene.clone())?;
     let rays = accel_core::rays::generate_with(kind, &scene, count, 1, gen.as_ref(), &cfg)?;
     for spec in &args[4..] {
         let s: AccelSpec = spec.parse()?;
         let t = Instant::now();
-        let a = accel_core::spec::build_spec(&s, scene.clone())?;
+        let a = accel_core::registry::build_spec(&s, scene.clone())?;
         let build = t.elapsed().as_secs_f64();
         let cold = trace(a.as_ref(), &rays);
         let warm = trace(a.as_ref(), &rays);

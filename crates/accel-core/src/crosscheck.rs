@@ -9,7 +9,8 @@
 use crate::accel::DynAccel;
 use crate::geom::{Hit, Ray};
 use crate::kernel::KernelKind;
-use crate::spec::{structures, AccelSpec};
+use crate::registry::structures;
+use crate::spec::AccelSpec;
 use serde::{Deserialize, Serialize};
 
 /// Parameter variants checked besides each structure's defaults (every one with both kernels):

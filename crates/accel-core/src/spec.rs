@@ -1,9 +1,8 @@
-//! Structure specs `NAME[:key=value,...]`, typed parameter sets and the registry of structures.
+//! Structure specs `NAME[:key=value,...]` and typed parameter sets: what every structure's
+//! parameters are parsed with. The table of structures that uses them is [`crate::registry`].
 
-use crate::accel::{BuildError, DynAccel};
-use crate::scene::Scene;
+use crate::accel::BuildError;
 use serde::Serialize;
-use std::sync::Arc;
 
 /// Error in a structure spec: unknown name, unknown key, bad value. Messages list the valid choices.
 #[derive(Debug, thiserror::Error)]
@@ -209,117 +208,6 @@ pub fn parse_choice<T: Copy>(v: &str, choices: &[(&str, T)]) -> Result<T, String
         })
 }
 
-/// Builds a structure over a scene from a spec's key/value pairs.
-pub type BuildFn = fn(Arc<Scene>, &[(String, String)]) -> Result<Box<dyn DynAccel>, SpecError>;
-
-/// A registered structure: its name, a one-line description and its builder.
-#[derive(Clone, Copy)]
-pub struct StructureInfo {
-    /// Name used in specs.
-    pub name: &'static str,
-    /// One-line description.
-    pub about: &'static str,
-    /// Valid parameter keys.
-    pub keys: &'static [(&'static str, &'static str)],
-    /// Build from a scene and the spec's key/value pairs.
-    pub build: BuildFn,
-}
-
-/// Every structure of this crate, in presentation order.
-pub fn structures() -> &'static [StructureInfo] {
-    crate::registry::STRUCTURES
-}
-
-/// Look up a structure by name, with an error listing the valid names.
-pub fn find_structure(name: &str) -> Result<&'static StructureInfo, SpecError> {
-    structures()
-        .iter()
-        .find(|s| s.name == name)
-        .ok_or_else(|| SpecError::UnknownStructure {
-            name: name.to_string(),
-            valid: structures()
-                .iter()
-                .map(|s| s.name)
-                .collect::<Vec<_>>()
-                .join(", "),
-        })
-}
-
-/// Parse and build a spec over a scene (this crate's structures only; a harness that knows more
-/// structures resolves specs through its [`Registry`]).
-pub fn build_spec(spec: &AccelSpec, scene: Arc<Scene>) -> Result<Box<dyn DynAccel>, SpecError> {
-    (find_structure(&spec.name)?.build)(scene, &spec.params)
-}
-
-/// An extensible table of structures buildable by name: this crate's structures
-/// ([`Registry::core`]) plus any registered by another crate (third-party adapters, a user's own
-/// structure), with the same errors for unknown names and bad parameters.
-#[derive(Clone)]
-pub struct Registry {
-    entries: Vec<StructureInfo>,
-}
-
-impl Registry {
-    /// A registry holding nothing.
-    pub fn empty() -> Registry {
-        Registry {
-            entries: Vec::new(),
-        }
-    }
-
-    /// A registry holding this crate's structures ([`structures`]), in presentation order.
-    pub fn core() -> Registry {
-        Registry {
-            entries: structures().to_vec(),
-        }
-    }
-
-    /// Add a structure after those already held; a name already held is refused.
-    pub fn register(&mut self, info: StructureInfo) -> Result<(), SpecError> {
-        if self.entries.iter().any(|s| s.name == info.name) {
-            return Err(SpecError::Duplicate {
-                name: info.name.to_string(),
-            });
-        }
-        self.entries.push(info);
-        Ok(())
-    }
-
-    /// Every structure held, in presentation order.
-    pub fn structures(&self) -> &[StructureInfo] {
-        &self.entries
-    }
-
-    /// The names held, comma-separated (for messages).
-    pub fn names(&self) -> String {
-        self.entries
-            .iter()
-            .map(|s| s.name)
-            .collect::<Vec<_>>()
-            .join(", ")
-    }
-
-    /// Look up a structure by name, with an error listing the valid names.
-    pub fn find(&self, name: &str) -> Result<&StructureInfo, SpecError> {
-        self.entries
-            .iter()
-            .find(|s| s.name == name)
-            .ok_or_else(|| SpecError::UnknownStructure {
-                name: name.to_string(),
-                valid: self.names(),
-            })
-    }
-
-    /// Build a spec over a scene.
-    pub fn build(
-        &self,
-        spec: &AccelSpec,
-        scene: Arc<Scene>,
-    ) -> Result<Box<dyn DynAccel>, SpecError> {
-        (self.find(&spec.name)?.build)(scene, &spec.params)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -340,35 +228,5 @@ mod tests {
         assert!("kdtree:split".parse::<AccelSpec>().is_err());
         assert!("kdtree:a=1,a=2".parse::<AccelSpec>().is_err());
         assert!(":a=1".parse::<AccelSpec>().is_err());
-    }
-
-    #[test]
-    fn registry_extends_the_core_table() {
-        fn none(_: Arc<Scene>, _: &[(String, String)]) -> Result<Box<dyn DynAccel>, SpecError> {
-            Err(SpecError::Malformed {
-                spec: "x".into(),
-                reason: "test".into(),
-            })
-        }
-        let mut r = Registry::core();
-        assert_eq!(r.structures().len(), structures().len());
-        let info = StructureInfo {
-            name: "mine",
-            about: "a test entry",
-            keys: &[],
-            build: none,
-        };
-        r.register(info).unwrap();
-        assert!(r.find("mine").is_ok() && r.find("kdtree").is_ok());
-        assert!(matches!(r.register(info), Err(SpecError::Duplicate { .. })));
-        let e = r.find("octopus").err().unwrap().to_string();
-        assert!(e.contains("mine") && e.contains("bruteforce"), "{e}");
-        assert!(Registry::empty().find("kdtree").is_err());
-    }
-
-    #[test]
-    fn unknown_structure_lists_valid() {
-        let e = find_structure("octopus").err().unwrap().to_string();
-        assert!(e.contains("octopus") && e.contains("bruteforce"), "{e}");
     }
 }

@@ -4,7 +4,8 @@
 
 mod kdtree_support;
 
-use accel_core::spec::{build_spec, SpecError};
+use accel_core::registry::build_spec;
+use accel_core::spec::SpecError;
 use accel_core::structures::kdtree::node::{is_representable, nearest_representable, plane_fuzz};
 use accel_core::structures::kdtree::params::{BuildAlgo, Layout, ShadowTraversal, Traversal};
 use accel_core::structures::kdtree::{

@@ -238,7 +238,7 @@ fn registry_specs_against_registry_bruteforce() {
     let scene = box_room();
     let rays = rays(&scene, 600, 38);
     for kernel in ["mt", "watertight"] {
-        let bf = accel_core::spec::build_spec(
+        let bf = accel_core::registry::build_spec(
             &format!("bruteforce:kernel={kernel}").parse().unwrap(),
             scene.clone(),
         )
@@ -259,7 +259,7 @@ fn registry_specs_against_registry_bruteforce() {
                 "{spec}{}kernel={kernel}",
                 if spec.contains(':') { "," } else { ":" }
             );
-            let kd = accel_core::spec::build_spec(&spec.parse().unwrap(), scene.clone())
+            let kd = accel_core::registry::build_spec(&spec.parse().unwrap(), scene.clone())
                 .unwrap_or_else(|e| panic!("{spec}: {e}"));
             kd.validate().unwrap_or_else(|e| panic!("{spec}: {e}"));
             let mut got = vec![None; rays.len()];

@@ -5,7 +5,7 @@
 //! bit like brute force.
 
 use accel_core::rays::QueryKind;
-use accel_core::spec::{build_spec, structures};
+use accel_core::registry::{build_spec, structures};
 use accel_core::{AccelSpec, Counts, DynAccel, Hit, Ray, Scene, Vec3};
 use std::sync::mpsc;
 use std::sync::Arc;

@@ -7,7 +7,7 @@
 
 mod kdtree_support;
 
-use accel_core::spec::build_spec;
+use accel_core::registry::build_spec;
 use accel_core::structures::octree::{Octree, OctreeParams, Placement};
 use accel_core::{
     Accel, AccelSpec, Build, Counts, Hit, Kernel, MollerTrumbore, NoCounters, Ray, Scene, Vec3,

@@ -492,7 +492,7 @@ fn three_d_structures_run_on_the_extrusion() {
             );
         }
         for accel in ["grid", "rgrid", "octree", "octree:placement=inner"] {
-            let a = accel_core::spec::build_spec(&accel.parse().unwrap(), s.clone())
+            let a = accel_core::registry::build_spec(&accel.parse().unwrap(), s.clone())
                 .unwrap_or_else(|e| panic!("{accel} on {spec}: {e}"));
             a.validate()
                 .unwrap_or_else(|e| panic!("{accel} on {spec}: {e}"));
@@ -520,11 +520,13 @@ fn three_d_structures_run_on_the_extrusion() {
 
 #[test]
 fn parameter_and_scene_errors() {
-    let e =
-        accel_core::spec::build_spec(&"quadtree".parse().unwrap(), procedural("sphere:tris=100"))
-            .err()
-            .unwrap()
-            .to_string();
+    let e = accel_core::registry::build_spec(
+        &"quadtree".parse().unwrap(),
+        procedural("sphere:tris=100"),
+    )
+    .err()
+    .unwrap()
+    .to_string();
     assert!(
         e.contains("needs a 2-D scene") && e.contains("segments2d") && e.contains("sphere"),
         "{e}"
@@ -539,7 +541,7 @@ fn parameter_and_scene_errors() {
         ("quadtree:mem_limit=0", "mem_limit"),
         ("quadtree:depth=3", "depth"),
     ] {
-        let e = accel_core::spec::build_spec(&spec.parse().unwrap(), s.clone())
+        let e = accel_core::registry::build_spec(&spec.parse().unwrap(), s.clone())
             .err()
             .unwrap_or_else(|| panic!("{spec} accepted"))
             .to_string();

@@ -4,7 +4,7 @@
 
 use accel_core::exact::Exact;
 use accel_core::rays::QueryKind;
-use accel_core::spec::{build_spec, structures};
+use accel_core::registry::{build_spec, structures};
 use accel_core::stress::{generate, generators, StressCase, DEFAULT_SUITE};
 use accel_core::{AccelSpec, Ray};
 use std::sync::Arc;

@@ -502,7 +502,7 @@ fn check(d3: &Embree3Device, scene: Scene, count: usize, fast: bool) -> Vec<(Str
     }
     // Secondary rays start at primary hits found by the kd-tree (brute force as the generator
     // takes minutes on the sparse slivers, where most candidate primary rays miss).
-    let gen = accel_core::spec::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
+    let gen = accel_core::registry::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
     let mut out = Vec::new();
     for kind in [
         RayKind::Primary,

@@ -26,7 +26,7 @@ fn no_self_hits_on_slivers() {
     })
     .expect("Embree device");
     let robust = EmbreeScene::build(&dev, &scene, Quality::High, true).expect("Embree scene");
-    let gen = accel_core::spec::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
+    let gen = accel_core::registry::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
     let rays = generate(RayKind::Diffuse, &scene, 6000, 3, gen.as_ref()).expect("rays");
     let theirs = par_intersect(&robust, &rays.rays);
     let exact = accel_core::exact::Exact::new(scene.clone());
@@ -53,7 +53,7 @@ fn no_self_hits_on_slivers() {
         "octree",
     ] {
         let s: AccelSpec = spec.parse().unwrap();
-        let acc: Box<dyn DynAccel> = accel_core::spec::build_spec(&s, scene.clone()).unwrap();
+        let acc: Box<dyn DynAccel> = accel_core::registry::build_spec(&s, scene.clone()).unwrap();
         let ours = par_intersect(acc.as_ref(), &rays.rays);
         let self_hits = ours
             .iter()

@@ -15,7 +15,8 @@ pub mod obvhs_peer;
 pub mod tinybvh_peer;
 
 use accel_core::accel::{Build, BuildError, DynAccel};
-use accel_core::spec::{ParamSet, Registry, SpecError, StructureInfo};
+use accel_core::registry::{Registry, StructureInfo};
+use accel_core::spec::{ParamSet, SpecError};
 use accel_core::Scene;
 use std::sync::Arc;
 

@@ -202,7 +202,7 @@ fn all_kinds() -> Vec<String> {
 /// kd-tree's plain float traversal (`exact=false`), so the run-time-against-error plot shows the
 /// price of exactness. The peers are added per suite ([`DEFAULT_PEERS`], [`CI_PEERS`]).
 pub fn default_accels() -> Vec<String> {
-    let mut v: Vec<String> = accel_core::spec::structures()
+    let mut v: Vec<String> = accel_core::registry::structures()
         .iter()
         .map(|s| s.name.to_string())
         .collect();

@@ -443,7 +443,7 @@ pub fn planes_of(tree: &BuildNode, root: Aabb) -> Vec<(usize, f32, Aabb)> {
 /// Build a structure from a spec string (panics with the spec on error).
 pub fn build_named(spec: &str, scene: &Arc<Scene>) -> Box<dyn accel_core::DynAccel> {
     let s: accel_core::AccelSpec = spec.parse().unwrap_or_else(|e| panic!("{spec}: {e}"));
-    accel_core::spec::build_spec(&s, scene.clone()).unwrap_or_else(|e| panic!("{spec}: {e}"))
+    accel_core::registry::build_spec(&s, scene.clone()).unwrap_or_else(|e| panic!("{spec}: {e}"))
 }
 
 /// Compare a structure's closest and any hits with brute-force `truth` (same kernel), bit for
@@ -678,7 +678,7 @@ pub fn build_err(spec: &str, scene: &Arc<Scene>) -> String {
         Ok(s) => s,
         Err(e) => return e.to_string(),
     };
-    match accel_core::spec::build_spec(&s, scene.clone()) {
+    match accel_core::registry::build_spec(&s, scene.clone()) {
         Ok(_) => panic!("{spec} should be refused"),
         Err(e) => e.to_string(),
     }
@@ -704,7 +704,7 @@ where
 {
     for spec in specs {
         let parsed: accel_core::AccelSpec = spec.parse().unwrap();
-        let a = accel_core::spec::build_spec(&parsed, scene.clone())
+        let a = accel_core::registry::build_spec(&parsed, scene.clone())
             .unwrap_or_else(|e| panic!("{spec}: {e}"));
         assert_eq!(a.name(), name);
         let p = a.params();
