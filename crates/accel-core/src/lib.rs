@@ -13,6 +13,7 @@ pub mod obj;
 pub mod planar;
 pub mod procedural;
 pub mod procedural2d;
+pub(crate) mod procspec;
 pub mod rays;
 pub mod rays2d;
 pub mod registry;

@@ -15,51 +15,16 @@
 //! spec's `seed`, trigonometry is evaluated in f64 and rounded once to f32, and every vertex is
 //! computed once and shared by index, so shared vertices are bit-identical.
 
-use crate::scene::{Scene, SceneError};
+pub use crate::procspec::{ProcError, MAX_PROCEDURAL_TRIANGLES};
+
+use crate::procspec::{check_size, parse_count, parse_nonneg, parse_pos};
+use crate::scene::Scene;
 use crate::spec::{parse_value, AccelSpec, ParamSet, SpecError};
 use glam::{DVec3, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::Serialize;
 use std::f64::consts::PI;
-
-/// Largest triangle count a generator will produce (a guard against typos like `tris=1e12`).
-pub const MAX_PROCEDURAL_TRIANGLES: usize = 1 << 27;
-
-/// Why a procedural scene could not be generated; messages list the valid choices.
-#[derive(Debug, thiserror::Error)]
-pub enum ProcError {
-    /// The text is not `NAME[:key=value,...]`.
-    #[error("malformed scene spec {spec:?}: {reason} (expected NAME[:key=value,...])")]
-    Malformed {
-        /// The spec.
-        spec: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// No generator of that name.
-    #[error("unknown scene generator {name:?}; generators: {valid}")]
-    UnknownGenerator {
-        /// The name given.
-        name: String,
-        /// Comma-separated generator names.
-        valid: String,
-    },
-    /// Unknown key or bad value (the message names the generator and lists valid keys).
-    #[error("{0}")]
-    Param(SpecError),
-    /// The parameters are individually valid but inconsistent.
-    #[error("{spec}: {reason}")]
-    Invalid {
-        /// The spec.
-        spec: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The generated mesh was rejected (e.g. too large).
-    #[error(transparent)]
-    Scene(#[from] SceneError),
-}
 
 /// A registered generator: name, description, keys and an example spec.
 pub struct Generator {
@@ -239,42 +204,6 @@ fn canonical_name(s: &AccelSpec) -> String {
         let kv: Vec<String> = s.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
         format!("{}:{}", s.name, kv.join(","))
     }
-}
-
-pub(crate) fn parse_count(v: &str, min: u64, max: u64) -> Result<u64, String> {
-    let x: u64 = parse_value(v, &format!("an integer in {min}..={max}"))?;
-    if x < min || x > max {
-        return Err(format!("expected an integer in {min}..={max}"));
-    }
-    Ok(x)
-}
-
-pub(crate) fn parse_pos(v: &str, max: f64) -> Result<f64, String> {
-    let what = format!("a finite number in (0, {max}]");
-    let x: f64 = parse_value(v, &what)?;
-    if !(x.is_finite() && x > 0.0 && x <= max) {
-        return Err(format!("expected {what}"));
-    }
-    Ok(x)
-}
-
-pub(crate) fn parse_nonneg(v: &str, max: f64) -> Result<f64, String> {
-    let what = format!("a finite number in [0, {max}]");
-    let x: f64 = parse_value(v, &what)?;
-    if !(x.is_finite() && (0.0..=max).contains(&x)) {
-        return Err(format!("expected {what}"));
-    }
-    Ok(x)
-}
-
-pub(crate) fn check_size(spec: &str, tris: usize) -> Result<(), ProcError> {
-    if tris > MAX_PROCEDURAL_TRIANGLES {
-        return Err(ProcError::Invalid {
-            spec: spec.to_string(),
-            reason: format!("{tris} triangles requested, the limit is {MAX_PROCEDURAL_TRIANGLES}"),
-        });
-    }
-    Ok(())
 }
 
 /// Indexed triangle mesh under construction (shared with the stress generators).

@@ -7,7 +7,7 @@
 //! one ulp, so no segment is degenerate.
 
 use crate::planar::Planar;
-use crate::procedural::{check_size, parse_count, parse_pos, ProcError, MAX_PROCEDURAL_TRIANGLES};
+use crate::procspec::{check_size, parse_count, parse_pos, ProcError, MAX_PROCEDURAL_TRIANGLES};
 use crate::scene::Scene;
 use crate::spec::{parse_value, ParamSet};
 use glam::{DVec2, Vec2};

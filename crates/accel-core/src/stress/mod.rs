@@ -128,18 +128,18 @@ impl Params {
         max: usize,
     ) -> Result<usize, StressError> {
         self.parsed(key, default, |v| {
-            crate::procedural::parse_count(v, min as u64, max as u64).map(|x| x as usize)
+            crate::procspec::parse_count(v, min as u64, max as u64).map(|x| x as usize)
         })
     }
 
     /// A finite number in `(0, max]`.
     pub(crate) fn pos(&self, key: &str, default: f64, max: f64) -> Result<f64, StressError> {
-        self.parsed(key, default, |v| crate::procedural::parse_pos(v, max))
+        self.parsed(key, default, |v| crate::procspec::parse_pos(v, max))
     }
 
     /// A finite number in `[0, max]`.
     pub(crate) fn nonneg(&self, key: &str, default: f64, max: f64) -> Result<f64, StressError> {
-        self.parsed(key, default, |v| crate::procedural::parse_nonneg(v, max))
+        self.parsed(key, default, |v| crate::procspec::parse_nonneg(v, max))
     }
 
     /// One of `choices`.
