@@ -14,9 +14,10 @@
 //! Each entry has exactly one of `file` (relative to the manifest's folder, or absolute) and
 //! `procedural`; `camera` is optional (`up` defaults to +y, `fov` is vertical, in degrees).
 
-use crate::procedural::{self, ProcError};
+pub use crate::obj::LoadError;
+use crate::procedural;
 use crate::rays::Camera;
-use crate::scene::{Scene, SceneError};
+use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -28,105 +29,6 @@ pub const SCENES_ENV: &str = "ACCEL_BENCH_SCENES";
 
 /// Current manifest format version.
 pub const MANIFEST_VERSION: u32 = 1;
-
-/// Why a scene could not be loaded or resolved; every message names the file, line, spec or name.
-#[derive(Debug, thiserror::Error)]
-pub enum LoadError {
-    /// The file is missing or unreadable.
-    #[error("{}: cannot read: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// A line of an OBJ file is malformed.
-    #[error("{}, line {line}: {message}", path.display())]
-    Syntax {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// What is wrong.
-        message: String,
-    },
-    /// A face refers to a vertex (or texture coordinate / normal) that does not exist.
-    #[error("{}, line {line}: face {what} index {token} is out of range: {}", path.display(), valid_refs(*.defined))]
-    FaceIndex {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the face.
-        line: usize,
-        /// `vertex`, `texture coordinate` or `normal`.
-        what: &'static str,
-        /// The index as written (1-based or negative relative).
-        token: String,
-        /// How many elements of that kind precede the face.
-        defined: usize,
-    },
-    /// tobj rejected a file the scan accepted.
-    #[error("{}{}: tobj: {source}", path.display(), line.map(|l| format!(", line {l}")).unwrap_or_default())]
-    Tobj {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line, when tobj failed while parsing one.
-        line: Option<usize>,
-        /// tobj's error.
-        source: tobj::LoadError,
-    },
-    /// tobj and the loader's own scan disagree (a bug: please report with the file).
-    #[error("{}: internal inconsistency between tobj and the OBJ scan: {message}", path.display())]
-    Internal {
-        /// The file.
-        path: PathBuf,
-        /// What differs.
-        message: String,
-    },
-    /// The mesh was rejected: empty, non-finite coordinate (with its line), too large.
-    #[error(transparent)]
-    Scene(#[from] SceneError),
-    /// A procedural spec could not be generated.
-    #[error(transparent)]
-    Procedural(#[from] ProcError),
-    /// The manifest is missing, malformed or inconsistent.
-    #[error("{}: {message}", path.display())]
-    Manifest {
-        /// The manifest file.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
-    /// A manifest entry failed to load.
-    #[error("scene {name:?} of {}: {source}", manifest.display())]
-    Entry {
-        /// The entry's name.
-        name: String,
-        /// The manifest file.
-        manifest: PathBuf,
-        /// The underlying error.
-        source: Box<LoadError>,
-    },
-    /// The argument is neither a file, nor a manifest name, nor a procedural spec.
-    #[error(
-        "unknown scene {arg:?}: not an existing file, not a name of the default set ({names}), \
-         not a procedural spec (generators: {generators}; e.g. sphere:tris=20000)"
-    )]
-    UnknownScene {
-        /// The argument.
-        arg: String,
-        /// The manifest names (or why there are none).
-        names: String,
-        /// The generator names.
-        generators: String,
-    },
-}
-
-fn valid_refs(defined: usize) -> String {
-    match defined {
-        0 => "none is defined before this line".into(),
-        n => format!("{n} defined before this line (valid: 1..={n} or -{n}..=-1)"),
-    }
-}
 
 /// The manifest of a scene folder.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

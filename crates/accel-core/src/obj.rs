@@ -13,12 +13,114 @@
 //! checked for syntax (and range, when the file has `vt`/`vn` lines) but otherwise ignored.
 //! Stricter than tobj: a vertex must be defined before a face refers to it (the OBJ rule), faces
 //! need at least 3 vertices, and `l` (polyline) lines are skipped rather than turned into triangles.
+//!
+//! [`LoadError`] is the error of every way a scene is loaded: an OBJ file here, a manifest entry
+//! or a procedural spec in [`crate::catalog`], which stands above this module and re-exports it.
 
-use crate::catalog::LoadError;
+use crate::procspec::ProcError;
 use crate::scene::{Scene, SceneError};
 use glam::Vec3;
 use std::io::{BufRead, Read};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why a scene could not be loaded or resolved; every message names the file, line, spec or name.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The file is missing or unreadable.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A line of an OBJ file is malformed.
+    #[error("{}, line {line}: {message}", path.display())]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A face refers to a vertex (or texture coordinate / normal) that does not exist.
+    #[error("{}, line {line}: face {what} index {token} is out of range: {}", path.display(), valid_refs(*.defined))]
+    FaceIndex {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the face.
+        line: usize,
+        /// `vertex`, `texture coordinate` or `normal`.
+        what: &'static str,
+        /// The index as written (1-based or negative relative).
+        token: String,
+        /// How many elements of that kind precede the face.
+        defined: usize,
+    },
+    /// tobj rejected a file the scan accepted.
+    #[error("{}{}: tobj: {source}", path.display(), line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    Tobj {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line, when tobj failed while parsing one.
+        line: Option<usize>,
+        /// tobj's error.
+        source: tobj::LoadError,
+    },
+    /// tobj and the loader's own scan disagree (a bug: please report with the file).
+    #[error("{}: internal inconsistency between tobj and the OBJ scan: {message}", path.display())]
+    Internal {
+        /// The file.
+        path: PathBuf,
+        /// What differs.
+        message: String,
+    },
+    /// The mesh was rejected: empty, non-finite coordinate (with its line), too large.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A procedural spec could not be generated.
+    #[error(transparent)]
+    Procedural(#[from] ProcError),
+    /// The manifest is missing, malformed or inconsistent.
+    #[error("{}: {message}", path.display())]
+    Manifest {
+        /// The manifest file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A manifest entry failed to load.
+    #[error("scene {name:?} of {}: {source}", manifest.display())]
+    Entry {
+        /// The entry's name.
+        name: String,
+        /// The manifest file.
+        manifest: PathBuf,
+        /// The underlying error.
+        source: Box<LoadError>,
+    },
+    /// The argument is neither a file, nor a manifest name, nor a procedural spec.
+    #[error(
+        "unknown scene {arg:?}: not an existing file, not a name of the default set ({names}), \
+         not a procedural spec (generators: {generators}; e.g. sphere:tris=20000)"
+    )]
+    UnknownScene {
+        /// The argument.
+        arg: String,
+        /// The manifest names (or why there are none).
+        names: String,
+        /// The generator names.
+        generators: String,
+    },
+}
+
+fn valid_refs(defined: usize) -> String {
+    match defined {
+        0 => "none is defined before this line".into(),
+        n => format!("{n} defined before this line (valid: 1..={n} or -{n}..=-1)"),
+    }
+}
 
 /// Load an OBJ file; the scene is named after the file stem.
 pub fn load_obj(path: impl AsRef<Path>) -> Result<Scene, LoadError> {
