@@ -3,11 +3,12 @@
 //!
 //! # Representation
 //!
-//! A [`Planar`] is a list of segments `a → b` (f32, finite). [`Planar::extrude`] turns it into an
-//! ordinary [`Scene`] that every 3-D structure (and Embree) runs on unchanged: segment `i` becomes
-//! one vertical wall quad from `z = -h` to `z = +h`, `h` = the larger side of the segments' 2-D
-//! bounding box ([`Planar::height`]), with the four corners `A0 = (a, -h)`, `B0 = (b, -h)`,
-//! `B1 = (b, +h)`, `A1 = (a, +h)` and the two triangles `2i = (A0, B0, B1)` and
+//! A [`Planar`] is a list of segments `a → b` (f32, finite); the type is defined next to the
+//! [`Scene`] that carries it ([`crate::scene`]) and re-exported here. [`Planar::extrude`] turns
+//! it into an ordinary [`Scene`] that every 3-D structure (and Embree) runs on unchanged: segment
+//! `i` becomes one vertical wall quad from `z = -h` to `z = +h`, `h` = the larger side of the
+//! segments' 2-D bounding box ([`Planar::height`]), with the four corners `A0 = (a, -h)`,
+//! `B0 = (b, -h)`, `B1 = (b, +h)`, `A1 = (a, +h)` and the two triangles `2i = (A0, B0, B1)` and
 //! `2i + 1 = (A0, B1, A1)` (they share the diagonal `A0–B1`). The scene keeps the segments
 //! ([`Scene::planar`]), so 2-D structures can be built from the same `Arc<Scene>`.
 //!
@@ -41,106 +42,20 @@
 //! vertex, as the 3-D kernels report them) are `u = s − ζ, v = ζ` for `2i` and `u = s, v = ζ − s`
 //! for `2i + 1`. An in-plane ray has `ζ = 0.5` exactly.
 
-use crate::geom::{Aabb, Ray};
-use crate::scene::{Scene, SceneError, MAX_TRIANGLES};
+pub use crate::scene::Planar;
+
+use crate::geom::Ray;
+use crate::scene::{Scene, SceneError};
 use glam::{Vec2, Vec3};
 use std::sync::Arc;
 
-/// A 2-D scene: line segments in the xy plane.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Planar {
-    segs: Vec<[Vec2; 2]>,
-    min: Vec2,
-    max: Vec2,
-    height: f32,
-}
-
 impl Planar {
-    /// Check and wrap segments: at least one, all coordinates finite, at most `MAX_TRIANGLES / 2`.
-    pub fn new(name: &str, segs: Vec<[Vec2; 2]>) -> Result<Planar, SceneError> {
-        if segs.is_empty() {
-            return Err(SceneError::Empty {
-                source_name: name.to_string(),
-            });
-        }
-        if segs.len() > MAX_TRIANGLES / 2 {
-            return Err(SceneError::TooLarge {
-                source_name: name.to_string(),
-                what: "segments",
-                count: segs.len(),
-                limit: MAX_TRIANGLES / 2,
-            });
-        }
-        let mut min = Vec2::splat(f32::INFINITY);
-        let mut max = Vec2::splat(f32::NEG_INFINITY);
-        for (i, s) in segs.iter().enumerate() {
-            for (k, p) in s.iter().enumerate() {
-                if !p.is_finite() {
-                    return Err(SceneError::NonFinite {
-                        source_name: name.to_string(),
-                        vertex: 2 * i + k,
-                        line: None,
-                        x: p.x,
-                        y: p.y,
-                        z: 0.0,
-                    });
-                }
-                min = min.min(*p);
-                max = max.max(*p);
-            }
-        }
-        let ext = (max - min).max_element();
-        // A single point (all segments degenerate at one place) still gets a non-zero wall.
-        let height = if ext > 0.0 { ext } else { 1.0 };
-        Ok(Planar {
-            segs,
-            min,
-            max,
-            height,
-        })
-    }
-
-    /// The segments `[a, b]`; segment `i` is triangles `2i` and `2i + 1` of the extrusion.
-    pub fn segments(&self) -> &[[Vec2; 2]] {
-        &self.segs
-    }
-
-    /// Number of segments.
-    pub fn len(&self) -> usize {
-        self.segs.len()
-    }
-
-    /// Whether there is no segment (never true for a constructed `Planar`).
-    pub fn is_empty(&self) -> bool {
-        self.segs.is_empty()
-    }
-
-    /// Lower corner of the 2-D bounding box.
-    pub fn min(&self) -> Vec2 {
-        self.min
-    }
-
-    /// Upper corner of the 2-D bounding box.
-    pub fn max(&self) -> Vec2 {
-        self.max
-    }
-
-    /// Half-height `h` of the walls: they span `z ∈ [-h, h]` (the larger side of the 2-D box, or 1).
-    pub fn height(&self) -> f32 {
-        self.height
-    }
-
-    /// The 3-D box of the extrusion.
-    pub fn bounds3(&self) -> Aabb {
-        Aabb::new(self.min.extend(-self.height), self.max.extend(self.height))
-    }
-
     /// The extruded 3-D scene carrying these segments (see the module docs for the layout).
     pub fn extrude(self, name: &str) -> Result<Scene, SceneError> {
-        let h = self.height;
-        let mut p = Vec::with_capacity(self.segs.len() * 4);
-        let mut t = Vec::with_capacity(self.segs.len() * 2);
-        for [a, b] in &self.segs {
+        let h = self.height();
+        let mut p = Vec::with_capacity(self.len() * 4);
+        let mut t = Vec::with_capacity(self.len() * 2);
+        for [a, b] in self.segments() {
             let i = p.len() as u32;
             p.extend([a.extend(-h), b.extend(-h), b.extend(h), a.extend(h)]);
             t.push([i, i + 1, i + 2]);

@@ -1,8 +1,9 @@
-//! Triangle scenes: positions, indices, bounds and a content hash, validated on construction.
+//! Triangle scenes: positions, indices, bounds and a content hash, validated on construction; and
+//! [`Planar`], the 2-D segments an extruded scene carries, validated the same way with the same
+//! [`SceneError`] (their extrusion and the wall kernel are in [`crate::planar`], above this module).
 
 use crate::geom::Aabb;
-use crate::planar::Planar;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::fmt;
 use std::sync::Arc;
 
@@ -256,6 +257,96 @@ impl Scene {
     /// All triangles as vertex triples (the layout the kernels read).
     pub fn triangle_soup(&self) -> Vec<[Vec3; 3]> {
         (0..self.indices.len()).map(|i| self.triangle(i)).collect()
+    }
+}
+
+/// A 2-D scene: line segments in the xy plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Planar {
+    segs: Vec<[Vec2; 2]>,
+    min: Vec2,
+    max: Vec2,
+    height: f32,
+}
+
+impl Planar {
+    /// Check and wrap segments: at least one, all coordinates finite, at most `MAX_TRIANGLES / 2`.
+    pub fn new(name: &str, segs: Vec<[Vec2; 2]>) -> Result<Planar, SceneError> {
+        if segs.is_empty() {
+            return Err(SceneError::Empty {
+                source_name: name.to_string(),
+            });
+        }
+        if segs.len() > MAX_TRIANGLES / 2 {
+            return Err(SceneError::TooLarge {
+                source_name: name.to_string(),
+                what: "segments",
+                count: segs.len(),
+                limit: MAX_TRIANGLES / 2,
+            });
+        }
+        let mut min = Vec2::splat(f32::INFINITY);
+        let mut max = Vec2::splat(f32::NEG_INFINITY);
+        for (i, s) in segs.iter().enumerate() {
+            for (k, p) in s.iter().enumerate() {
+                if !p.is_finite() {
+                    return Err(SceneError::NonFinite {
+                        source_name: name.to_string(),
+                        vertex: 2 * i + k,
+                        line: None,
+                        x: p.x,
+                        y: p.y,
+                        z: 0.0,
+                    });
+                }
+                min = min.min(*p);
+                max = max.max(*p);
+            }
+        }
+        let ext = (max - min).max_element();
+        // A single point (all segments degenerate at one place) still gets a non-zero wall.
+        let height = if ext > 0.0 { ext } else { 1.0 };
+        Ok(Planar {
+            segs,
+            min,
+            max,
+            height,
+        })
+    }
+
+    /// The segments `[a, b]`; segment `i` is triangles `2i` and `2i + 1` of the extrusion.
+    pub fn segments(&self) -> &[[Vec2; 2]] {
+        &self.segs
+    }
+
+    /// Number of segments.
+    pub fn len(&self) -> usize {
+        self.segs.len()
+    }
+
+    /// Whether there is no segment (never true for a constructed `Planar`).
+    pub fn is_empty(&self) -> bool {
+        self.segs.is_empty()
+    }
+
+    /// Lower corner of the 2-D bounding box.
+    pub fn min(&self) -> Vec2 {
+        self.min
+    }
+
+    /// Upper corner of the 2-D bounding box.
+    pub fn max(&self) -> Vec2 {
+        self.max
+    }
+
+    /// Half-height `h` of the walls: they span `z ∈ [-h, h]` (the larger side of the 2-D box, or 1).
+    pub fn height(&self) -> f32 {
+        self.height
+    }
+
+    /// The 3-D box of the extrusion.
+    pub fn bounds3(&self) -> Aabb {
+        Aabb::new(self.min.extend(-self.height), self.max.extend(self.height))
     }
 }
 
