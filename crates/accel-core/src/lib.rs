@@ -16,6 +16,7 @@ pub mod procedural2d;
 pub(crate) mod procspec;
 pub mod rays;
 pub mod rays2d;
+pub(crate) mod rayspec;
 pub mod registry;
 pub mod scene;
 pub mod spec;

@@ -17,7 +17,7 @@
 
 use crate::geom::{Hit, Ray};
 use crate::planar::Planar;
-use crate::rays::{Camera, RayError};
+use crate::rayspec::{Camera, RayError};
 use glam::{DVec2, Vec2, Vec3};
 use rand::Rng;
 use rand_pcg::Pcg64;
