@@ -1,9 +1,11 @@
 //! Construction shared by the uniform and the recursive grid: resolution from a density, cell
-//! planes, fat cells, the triangle/cell overlap rule and the compact (offsets, index) fill.
+//! planes and the compact (offsets, index) fill, by the reference rule of [`super::data`] (which
+//! cells hold a triangle; re-exported here).
+
+pub use super::data::{axis_range, fat_cell, stored_in, tri_range};
 
 use super::data::Level;
 use crate::accel::BuildError;
-use crate::conservative::tri_overlaps_box;
 use crate::geom::Aabb;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -81,56 +83,10 @@ pub fn axis_planes(lo: f32, hi: f32, n: u32) -> Vec<f32> {
     p
 }
 
-/// The cells `first..=last` along one axis whose fat slab `[planes[i] − ε, planes[i+1] + ε]`
-/// meets `[lo, hi]`, clamped to the grid (the first and last cell extend to infinity).
-#[inline]
-pub fn axis_range(planes: &[f32], lo: f32, hi: f32, eps: f32) -> (u32, u32) {
-    let inner = &planes[1..planes.len() - 1];
-    let first = inner.partition_point(|&p| p + eps < lo);
-    let last = inner.partition_point(|&p| p - eps <= hi);
-    (first as u32, last.max(first) as u32)
-}
-
-/// The fat box of cell `cell` of a level with planes `planes`.
-#[inline]
-pub fn fat_cell(planes: [&[f32]; 3], cell: [u32; 3], eps: f32) -> Aabb {
-    let lo = Vec3::from_array([0, 1, 2].map(|a| planes[a][cell[a] as usize] - eps));
-    let hi = Vec3::from_array([0, 1, 2].map(|a| planes[a][cell[a] as usize + 1] + eps));
-    Aabb::new(lo, hi)
-}
-
-/// The candidate cell range (inclusive, per axis) of triangle `tri`: the cells its bounding box
-/// meets (fat cells).
-#[inline]
-pub fn tri_range(planes: [&[f32]; 3], tri: &[Vec3; 3], eps: f32) -> [(u32, u32); 3] {
-    let lo = tri[0].min(tri[1]).min(tri[2]);
-    let hi = tri[0].max(tri[1]).max(tri[2]);
-    [0, 1, 2].map(|a| axis_range(planes[a], lo[a], hi[a], eps))
-}
-
 /// Number of cells in a range.
 #[inline]
 pub fn range_cells(r: &[(u32, u32); 3]) -> u64 {
     r.iter().map(|&(a, b)| (b - a + 1) as u64).product()
-}
-
-/// The reference rule: whether `tri` is stored in `cell` (of candidate range `r`): every cell of
-/// its box range when `exact` is off or the range spans several cells on one axis at most, else
-/// the conservative SAT test on the fat cell. The shortcut only ever adds references: a triangle
-/// whose box meets a single fat slab on two axes meets, being connected, every fat slab of its
-/// range on the third, inside that one slab of the other two (the SAT test would say so too,
-/// unless the triangle sticks out of a sub-grid's box, where a reference too many is harmless).
-#[inline]
-pub fn stored_in(
-    planes: [&[f32]; 3],
-    tri: &[Vec3; 3],
-    r: &[(u32, u32); 3],
-    cell: [u32; 3],
-    eps: f32,
-    exact: bool,
-) -> bool {
-    let spans = r.iter().filter(|&&(a, b)| b > a).count();
-    !exact || spans <= 1 || tri_overlaps_box(tri, &fat_cell(planes, cell, eps))
 }
 
 /// Upper bound on the references of `ids` in a level: the sum of their candidate range sizes.

@@ -1,10 +1,11 @@
 //! The storage shared by the uniform and the recursive grid: levels (a uniform grid each), their
 //! planes, one offsets array over all cells of all levels, one index array, the sub-grid link of
-//! each cell (recursive grid only) and the triangles in index order; plus statistics and
-//! `validate()`.
+//! each cell (recursive grid only) and the triangles in index order; the reference rule of which
+//! cells hold a triangle (fat cells, candidate ranges, [`stored_in`]), applied by the fill in
+//! [`super::build`] and checked by `validate()`; plus statistics.
 
-use super::build::{fat_cell, stored_in, tri_range};
 use crate::accel::BuildStats;
+use crate::conservative::tri_overlaps_box;
 use crate::geom::Aabb;
 use glam::Vec3;
 
@@ -41,6 +42,52 @@ impl Level {
     pub fn global(&self, c: [u32; 3]) -> u32 {
         self.first_cell + c[0] + self.res[0] * (c[1] + self.res[1] * c[2])
     }
+}
+
+/// The cells `first..=last` along one axis whose fat slab `[planes[i] − ε, planes[i+1] + ε]`
+/// meets `[lo, hi]`, clamped to the grid (the first and last cell extend to infinity).
+#[inline]
+pub fn axis_range(planes: &[f32], lo: f32, hi: f32, eps: f32) -> (u32, u32) {
+    let inner = &planes[1..planes.len() - 1];
+    let first = inner.partition_point(|&p| p + eps < lo);
+    let last = inner.partition_point(|&p| p - eps <= hi);
+    (first as u32, last.max(first) as u32)
+}
+
+/// The fat box of cell `cell` of a level with planes `planes`.
+#[inline]
+pub fn fat_cell(planes: [&[f32]; 3], cell: [u32; 3], eps: f32) -> Aabb {
+    let lo = Vec3::from_array([0, 1, 2].map(|a| planes[a][cell[a] as usize] - eps));
+    let hi = Vec3::from_array([0, 1, 2].map(|a| planes[a][cell[a] as usize + 1] + eps));
+    Aabb::new(lo, hi)
+}
+
+/// The candidate cell range (inclusive, per axis) of triangle `tri`: the cells its bounding box
+/// meets (fat cells).
+#[inline]
+pub fn tri_range(planes: [&[f32]; 3], tri: &[Vec3; 3], eps: f32) -> [(u32, u32); 3] {
+    let lo = tri[0].min(tri[1]).min(tri[2]);
+    let hi = tri[0].max(tri[1]).max(tri[2]);
+    [0, 1, 2].map(|a| axis_range(planes[a], lo[a], hi[a], eps))
+}
+
+/// The reference rule: whether `tri` is stored in `cell` (of candidate range `r`): every cell of
+/// its box range when `exact` is off or the range spans several cells on one axis at most, else
+/// the conservative SAT test on the fat cell. The shortcut only ever adds references: a triangle
+/// whose box meets a single fat slab on two axes meets, being connected, every fat slab of its
+/// range on the third, inside that one slab of the other two (the SAT test would say so too,
+/// unless the triangle sticks out of a sub-grid's box, where a reference too many is harmless).
+#[inline]
+pub fn stored_in(
+    planes: [&[f32]; 3],
+    tri: &[Vec3; 3],
+    r: &[(u32, u32); 3],
+    cell: [u32; 3],
+    eps: f32,
+    exact: bool,
+) -> bool {
+    let spans = r.iter().filter(|&&(a, b)| b > a).count();
+    !exact || spans <= 1 || tri_overlaps_box(tri, &fat_cell(planes, cell, eps))
 }
 
 /// All arrays of a (recursive) grid.
