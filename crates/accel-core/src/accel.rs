@@ -164,7 +164,7 @@ pub trait Accel: Send + Sync {
     /// structure: traversals may then assume finite rays with a non-zero direction and an ordered
     /// interval (the grid DDA, called directly, indexes out of range for a zero direction).
     /// Embree sets it to `false` so its own answers are recorded as they are.
-    const GUARD_UNTRACEABLE: bool = true;
+    const WELL_FORMED_GUARD: bool = true;
     /// Closest hit in `[ray.t_min, ray.t_max]`; ties in `t` go to the lowest primitive id.
     fn intersect<C: Counters>(&self, ray: &Ray, counters: &mut C) -> Option<Hit>;
     /// Whether any hit exists in `[ray.t_min, ray.t_max]`.
@@ -201,7 +201,7 @@ pub trait Build: Accel + Sized {
 
 /// Object-safe batch facade over [`Accel`], so a CLI can pick a structure by name without a
 /// virtual call per ray. Rays that are not [well formed](Ray::is_well_formed) get no hit here, before
-/// any traversal (unless [`Accel::GUARD_UNTRACEABLE`] is `false`): one definition of the answer
+/// any traversal (unless [`Accel::WELL_FORMED_GUARD`] is `false`): one definition of the answer
 /// to NaN/Inf input for every structure.
 pub trait DynAccel: Send + Sync {
     /// See [`Accel::name`].
@@ -233,7 +233,7 @@ pub trait DynAccel: Send + Sync {
 /// Whether `T` answers `ray` at all, or the facade's guard answers "no hit" for it.
 #[inline(always)]
 fn traced<T: Accel>(ray: &Ray) -> bool {
-    !T::GUARD_UNTRACEABLE || ray.is_well_formed()
+    !T::WELL_FORMED_GUARD || ray.is_well_formed()
 }
 
 impl<T: Accel> DynAccel for T {

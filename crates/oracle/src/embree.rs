@@ -920,7 +920,7 @@ pub(crate) fn fill_lanes<const N: usize>(r: &mut abi::RayN<N>, rays: &[Ray]) {
 
 impl Accel for EmbreeScene {
     /// Embree's answers to NaN/Inf rays are recorded as Embree gives them.
-    const GUARD_UNTRACEABLE: bool = false;
+    const WELL_FORMED_GUARD: bool = false;
 
     fn name(&self) -> String {
         if self.info.robust {

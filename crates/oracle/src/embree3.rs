@@ -927,7 +927,7 @@ impl Embree3Scene {
 
 impl Accel for Embree3Scene {
     /// Embree's answers to NaN/Inf rays are recorded as Embree gives them.
-    const GUARD_UNTRACEABLE: bool = false;
+    const WELL_FORMED_GUARD: bool = false;
 
     fn name(&self) -> String {
         if self.info.robust {
