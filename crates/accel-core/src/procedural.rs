@@ -180,7 +180,8 @@ pub fn find_generator(name: &str) -> Option<&'static Generator> {
     GENERATORS.iter().find(|g| g.name == name)
 }
 
-/// Generate the scene named by `spec` (e.g. `sphere:tris=20000`); the scene is named by the spec.
+/// Generate the scene named by `spec` (e.g. `sphere:tris=20000`); the scene is named by the spec in
+/// its canonical form (the [`AccelSpec`] display: names and pairs trimmed, in the order given).
 pub fn generate(spec: &str) -> Result<Scene, ProcError> {
     let parsed: AccelSpec = spec.parse().map_err(|e| match e {
         SpecError::Malformed { reason, .. } => ProcError::Malformed {
@@ -193,17 +194,7 @@ pub fn generate(spec: &str) -> Result<Scene, ProcError> {
         name: parsed.name.clone(),
         valid: generator_names(),
     })?;
-    let name = canonical_name(&parsed);
-    (g.build)(&name, &parsed.params)
-}
-
-fn canonical_name(s: &AccelSpec) -> String {
-    if s.params.is_empty() {
-        s.name.clone()
-    } else {
-        let kv: Vec<String> = s.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
-        format!("{}:{}", s.name, kv.join(","))
-    }
+    (g.build)(&parsed.to_string(), &parsed.params)
 }
 
 /// Indexed triangle mesh under construction (shared with the stress generators).

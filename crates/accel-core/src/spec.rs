@@ -108,7 +108,8 @@ impl std::str::FromStr for AccelSpec {
 }
 
 impl std::fmt::Display for AccelSpec {
-    /// `NAME` or `NAME:key=value,...`, the form it was parsed from (pairs in order).
+    /// `NAME` or `NAME:key=value,...`, the form it was parsed from (pairs in order): the one
+    /// canonical name of structure specs, procedural scenes and stress cases.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.name)?;
         for (i, (k, v)) in self.params.iter().enumerate() {

@@ -251,16 +251,7 @@ pub fn generate(spec: &str, seed: u64) -> Result<StressCase, StressError> {
                 .join(", "),
         }));
     }
-    let name = if parsed.params.is_empty() {
-        parsed.name.clone()
-    } else {
-        let kv: Vec<String> = parsed
-            .params
-            .iter()
-            .map(|(k, v)| format!("{k}={v}"))
-            .collect();
-        format!("{}:{}", parsed.name, kv.join(","))
-    };
+    let name = parsed.to_string();
     let params = Params {
         case: g.name,
         pairs: parsed.params,
