@@ -9,6 +9,7 @@
 
 pub mod api;
 pub mod cache;
+pub mod figure_table;
 pub mod fuzz;
 pub mod gate;
 pub mod references;

@@ -3,6 +3,9 @@
 //! judged against the exact reference ([`accel_core::exact`]) and, for our structures, checked
 //! bit for bit against brute force with the same kernel.
 
+use crate::figure_table::{
+    markdown_header, markdown_row, markdown_rule, text_header, text_row, FigureColumn, Heading,
+};
 use crate::results;
 use crate::trace::Answers;
 use crate::validate::{init_threads, parse_quality, DeviceArgs};
@@ -471,20 +474,12 @@ pub fn main(a: StressArgs) -> Result<ExitCode> {
 
 /// Print one row per case × tracer; counts, so nothing is hidden by rounding.
 pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
+    let columns = text_columns();
     println!(
-        "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
+        "{:<26} {:<28}{} {:>6}",
         "case",
         "tracer",
-        "rays",
-        "hits",
-        "f_miss",
-        "f_hit",
-        "w_prim",
-        "neighb",
-        "self_hit",
-        "ulp_mean",
-        "p99",
-        "max",
+        text_header(&columns),
         "vs_bf"
     );
     for r in records {
@@ -502,39 +497,47 @@ pub fn print_table(cases: &[CaseRecord], records: &[StressRecord]) {
                     (None, None) => "?".into(),
                 }
             ),
-            Some(f) => {
-                let c = figure_cells(r, f, "-");
-                println!(
-                    "{:<26} {:<28} {:>6} {:>6} {:>7} {:>7} {:>6} {:>6} {:>9} {:>9} {:>6} {:>10} {:>6}",
-                    r.case, r.tracer, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10]
-                )
-            }
+            Some(f) => println!(
+                "{:<26} {:<28}{} {:>6}",
+                r.case,
+                r.tracer,
+                text_row(&columns, f, "-"),
+                vs_bruteforce(r, "-")
+            ),
         }
     }
 }
 
-/// The figure columns of one record, as printed in the table and in summary.md (`none` where a
-/// figure does not apply): rays, exact hits, false miss, false hit, wrong prim, neighbour,
-/// self-hit, ULP mean, p99, max, bit-exact mismatches against brute force.
-fn figure_cells(r: &StressRecord, f: &ErrorFigures, none: &str) -> [String; 11] {
-    [
-        f.rays.to_string(),
-        f.exact_hits.to_string(),
-        f.false_miss.to_string(),
-        f.false_hit.to_string(),
-        f.wrong_prim.to_string(),
-        f.neighbour.to_string(),
-        if f.secondary_rays > 0 {
-            format!("{}/{}", f.self_hit, f.secondary_rays)
-        } else {
-            none.into()
-        },
-        format!("{:.3}", f.ulp_mean),
-        f.ulp_p99.to_string(),
-        f.ulp_max.to_string(),
-        r.bruteforce_mismatches
-            .map_or(none.into(), |n| n.to_string()),
-    ]
+/// The figure columns of both stress tables (then `vs_bf`): the figure, its header and width in
+/// the printed table, and its header in summary.md.
+const COLUMNS: [(FigureColumn, &str, usize, &str); 10] = [
+    (FigureColumn::Rays, "rays", 6, "rays"),
+    (FigureColumn::ExactHits, "hits", 6, "exact hits"),
+    (FigureColumn::FalseMiss, "f_miss", 7, "false miss"),
+    (FigureColumn::FalseHit, "f_hit", 7, "false hit"),
+    (FigureColumn::WrongPrim, "w_prim", 6, "wrong prim"),
+    (FigureColumn::Neighbour, "neighb", 6, "neighbour"),
+    (FigureColumn::SelfHitOfSecondary, "self_hit", 9, "self-hit"),
+    (FigureColumn::UlpMean, "ulp_mean", 9, "ulp mean"),
+    (FigureColumn::UlpP99, "p99", 6, "ulp p99"),
+    (FigureColumn::UlpMax, "max", 10, "ulp max"),
+];
+
+/// [`COLUMNS`] as the printed table heads them.
+fn text_columns() -> [Heading; 10] {
+    COLUMNS.map(|(column, header, width, _)| (column, header, width))
+}
+
+/// [`COLUMNS`] as summary.md's table heads them.
+fn markdown_columns() -> [Heading; 10] {
+    COLUMNS.map(|(column, _, _, header)| (column, header, 0))
+}
+
+/// The last column of both tables: rays differing bit for bit from brute force (`none` where
+/// the record was not compared with it).
+fn vs_bruteforce(r: &StressRecord, none: &str) -> String {
+    r.bruteforce_mismatches
+        .map_or(none.into(), |n| n.to_string())
 }
 
 /// Wrong answers of one record per ray: false misses plus false hits (self-hits included).
@@ -662,20 +665,23 @@ pub fn draw(v: &serde_json::Value, out: &std::path::Path) -> Result<(String, Vec
         v["machine"]["git_revision"].as_str().unwrap_or("?"),
         v["machine"]["date"].as_str().unwrap_or("?"),
     );
-    let _ = writeln!(md, "| case | tracer | rays | exact hits | false miss | false hit | wrong prim | neighbour | self-hit | ulp mean | ulp p99 | ulp max | vs bf |");
+    let columns = markdown_columns();
     let _ = writeln!(
         md,
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "| case | tracer | {} | vs bf |",
+        markdown_header(&columns)
     );
+    let _ = writeln!(md, "|---|---|{}---:|", markdown_rule(&columns));
     for r in &records {
         match (&r.figures, &r.panicked) {
             (Some(f), _) => {
                 let _ = writeln!(
                     md,
-                    "| {} | `{}` | {} |",
+                    "| {} | `{}` | {} | {} |",
                     r.case,
                     r.tracer,
-                    figure_cells(r, f, "–").join(" | ")
+                    markdown_row(&columns, f, "–"),
+                    vs_bruteforce(r, "–")
                 );
             }
             (None, Some(p)) => {

@@ -2,6 +2,7 @@
 //! Debian's Embree 3 with `--reference`), on one ISA or several (`--isa a,b,c`: then also each
 //! ISA's answers against the others').
 
+use crate::figure_table::{text_header, text_row, FigureColumn, Heading};
 use crate::{references, results, trace};
 use accel_core::exact::ErrorFigures;
 use accel_core::rays::{RayConfig, RayKind, RaySet};
@@ -673,42 +674,28 @@ pub fn print_table(accel: &str, scene: &Scene, rays: &RaySet, cs: &[Comparison])
     }
 }
 
+/// The columns of `validate`'s table of error figures: header and width of each.
+const EXACT_COLUMNS: &[Heading] = &[
+    (FigureColumn::FalseMiss, "false_miss", 10),
+    (FigureColumn::FalseHit, "false_hit", 10),
+    (FigureColumn::WrongPrim, "wrong_prim", 10),
+    (FigureColumn::Neighbour, "neighbour", 9),
+    (FigureColumn::InvalidHit, "invalid", 10),
+    (FigureColumn::TOutside, "t_outside", 9),
+    (FigureColumn::SelfHit, "self_hit", 9),
+    (FigureColumn::UlpMean, "ulp_mean", 9),
+    (FigureColumn::UlpP99, "ulp_p99", 8),
+    (FigureColumn::UlpMax, "ulp_max", 8),
+];
+
 /// Print the error figures against the exact reference.
 pub fn print_errors(rows: &[ExactErrors]) {
-    println!(
-        "{:<28} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9} {:>8} {:>8}",
-        "errors vs exact",
-        "false_miss",
-        "false_hit",
-        "wrong_prim",
-        "neighbour",
-        "invalid",
-        "t_outside",
-        "self_hit",
-        "ulp_mean",
-        "ulp_p99",
-        "ulp_max"
-    );
+    println!("{:<28}{}", "errors vs exact", text_header(EXACT_COLUMNS));
     for r in rows {
-        let f = &r.figures;
-        let self_hit = if f.secondary_rays > 0 {
-            f.self_hit.to_string()
-        } else {
-            "-".into()
-        };
         println!(
-            "{:<28} {:>10} {:>10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>9.3} {:>8} {:>8}",
+            "{:<28}{}",
             r.tracer,
-            f.false_miss,
-            f.false_hit,
-            f.wrong_prim,
-            f.neighbour,
-            f.invalid_hit,
-            f.t_outside,
-            self_hit,
-            f.ulp_mean,
-            f.ulp_p99,
-            f.ulp_max
+            text_row(EXACT_COLUMNS, &r.figures, "-")
         );
     }
 }

@@ -3,6 +3,7 @@
 //! min/max, no heatmaps or scaling fits) draw whatever they have; a missing figure is `None` and
 //! its cell or bar is left out.
 
+use accel_core::exact::ErrorFigures;
 use serde_json::Value;
 
 /// A positive, finite number at `v` (a time, a count, a ratio), else `None`.
@@ -27,6 +28,20 @@ pub fn spread(t: &Value, prefix: &str) -> Option<f64> {
     let lo = num(&t[format!("{prefix}min_seconds")])?;
     let hi = num(&t[format!("{prefix}max_seconds")])?;
     Some((hi - lo) / med)
+}
+
+/// The error figures of a results file's `errors` object; a figure the file does not have (an
+/// older schema) reads as 0.
+pub fn error_figures(e: &Value) -> ErrorFigures {
+    let mut all = serde_json::to_value(ErrorFigures::default()).unwrap_or_default();
+    if let (Some(all), Some(given)) = (all.as_object_mut(), e.as_object()) {
+        for (k, v) in given {
+            if v.is_number() && all.contains_key(k) {
+                all.insert(k.clone(), v.clone());
+            }
+        }
+    }
+    serde_json::from_value(all).unwrap_or_default()
 }
 
 /// Whether the records of a results file have more than one ray count.

@@ -3,8 +3,11 @@
 //! structures, skipped records and the scaling fits.
 
 use super::break_even::{break_even_tables, Panel};
-use super::data::{array, embree_row, pos, rays_label, several_counts, spread, triangles, Row};
+use super::data::{
+    array, embree_row, error_figures, pos, rays_label, several_counts, spread, triangles, Row,
+};
 use super::style::{bytes_label, significant, tick_label};
+use crate::figure_table::{markdown_header, markdown_row, markdown_rule, FigureColumn, Heading};
 use serde_json::Value;
 use std::fmt::Write as _;
 
@@ -372,29 +375,28 @@ fn scaling_table(s: &mut String, v: &Value) {
     }
 }
 
+/// The figure columns of the errors table (after scene, rays and tracer).
+const ERROR_COLUMNS: &[Heading] = &[
+    (FigureColumn::Rays, "rays", 0),
+    (FigureColumn::FalseMiss, "false miss", 0),
+    (FigureColumn::FalseHit, "false hit", 0),
+    (FigureColumn::WrongPrim, "wrong prim", 0),
+    (FigureColumn::Neighbour, "neighbour", 0),
+    (FigureColumn::InvalidHit, "invalid", 0),
+    (FigureColumn::TOutside, "t outside", 0),
+    (FigureColumn::SelfHit, "self-hit", 0),
+    (FigureColumn::UlpMean, "mean ULP", 0),
+    (FigureColumn::UlpP99, "p99 ULP", 0),
+    (FigureColumn::UlpMax, "max ULP", 0),
+];
+
 /// The error figures against the exact reference, per structure and Embree mode (runs with `--exact`).
 pub fn errors_table(s: &mut String, v: &Value) {
     let mut lines = Vec::new();
     let row = |scene: &str, rays: &str, tracer: &str, e: &Value| {
-        let n = |k: &str| e[k].as_u64().unwrap_or(0);
-        let self_hit = if n("secondary_rays") > 0 {
-            n("self_hit").to_string()
-        } else {
-            "–".into()
-        };
         format!(
-            "| {scene} | {rays} | `{tracer}` | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} |",
-            n("rays"),
-            n("false_miss"),
-            n("false_hit"),
-            n("wrong_prim"),
-            n("neighbour"),
-            n("invalid_hit"),
-            n("t_outside"),
-            self_hit,
-            e["ulp_mean"].as_f64().unwrap_or(f64::NAN),
-            n("ulp_p99"),
-            n("ulp_max")
+            "| {scene} | {rays} | `{tracer}` | {} |",
+            markdown_row(ERROR_COLUMNS, &error_figures(e), "–")
         )
     };
     let multi = several_counts(v);
@@ -436,12 +438,10 @@ pub fn errors_table(s: &mut String, v: &Value) {
     );
     let _ = writeln!(
         s,
-        "| scene | rays | tracer | rays | false miss | false hit | wrong prim | neighbour | invalid | t outside | self-hit | mean ULP | p99 ULP | max ULP |"
+        "| scene | rays | tracer | {} |",
+        markdown_header(ERROR_COLUMNS)
     );
-    let _ = writeln!(
-        s,
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
-    );
+    let _ = writeln!(s, "|---|---|---|{}", markdown_rule(ERROR_COLUMNS));
     for l in lines {
         let _ = writeln!(s, "{l}");
     }
