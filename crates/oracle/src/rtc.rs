@@ -1126,7 +1126,7 @@ fn check_lengths(what: &'static str, rays: usize, out: usize) -> Result<(), Embr
 
 impl<A: EmbreeApi> Accel for Scene<A> {
     /// Embree's answers to NaN/Inf rays are recorded as Embree gives them.
-    const GUARD_UNTRACEABLE: bool = false;
+    const WELL_FORMED_GUARD: bool = false;
 
     fn name(&self) -> String {
         if self.info.robust {
