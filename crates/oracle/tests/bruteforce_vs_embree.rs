@@ -60,7 +60,7 @@ fn check<A: Version>(dev: &Device<A>, scene: Scene, slivers: bool) {
     }
     // Secondary rays start at primary hits found by the kd-tree (brute force as the generator
     // takes minutes on the sparse slivers, where most candidate primary rays miss).
-    let gen = accel_core::spec::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
+    let gen = accel_core::registry::build_spec(&"kdtree".parse().unwrap(), scene.clone()).unwrap();
     for kind in [
         RayKind::Primary,
         RayKind::Shadow,
