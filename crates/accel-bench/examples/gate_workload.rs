@@ -66,7 +66,10 @@ fn trace(
     }
 }
 
-/// The trace functions, one per ray kind (distinct symbols, so callgrind counts each alone).
+/// The trace functions, one per ray kind (distinct symbols, so callgrind counts each alone). Each
+/// passes its own constant through `black_box`, so the bodies differ and the compiler cannot merge
+/// the four into one symbol (identical bodies were merged: every trace was counted under one
+/// name).
 macro_rules! trace_fns {
     ($($name:ident: $kind:literal),*) => {
         $(
@@ -79,6 +82,7 @@ macro_rules! trace_fns {
                 hits: &mut [Option<Hit>],
                 occluded: &mut [bool],
             ) {
+                std::hint::black_box($kind);
                 trace(acc, rays, any_hit, hits, occluded)
             }
         )*
@@ -153,7 +157,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         kinds
             .iter()
-            .map(|&kind| accel_core::rays::generate_with(kind, &scene, count, 1, gen.as_ref(), &cfg))
+            .map(|&kind| {
+                accel_core::rays::generate_with(kind, &scene, count, 1, gen.as_ref(), &cfg)
+            })
             .collect::<Result<_, _>>()?
     };
     let head = format!("{} ({} tris), {spec}", scene.name(), scene.num_triangles());
@@ -164,7 +170,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // A fresh structure for every kind after the first, built outside the counted functions.
         let structure = match acc.take() {
             Some(a) => a,
-            None => accel_core::spec::build_spec(&spec, scene.clone())?,
+            None => accel_core::registry::build_spec(&spec, scene.clone())?,
         };
         let n = set.rays.len();
         let mut hits: Vec<Option<Hit>> = vec![None; n];

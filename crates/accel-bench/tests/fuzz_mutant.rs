@@ -10,7 +10,7 @@
 
 use accel_bench::api;
 use accel_core::kernel::{KernelKind, MollerTrumbore, Watertight};
-use accel_core::spec::SpecError;
+use accel_core::spec::{ParamSet, SpecError};
 use accel_core::structures::kdtree::mutant::SignByComparison;
 use accel_core::structures::kdtree::{CompactLayout, KdParams, KdTree};
 use accel_core::{Build, DynAccel, Scene};

@@ -5,6 +5,7 @@
 
 mod common;
 
+mod doc_links;
 mod embree3_cli;
 mod exact_cli;
 mod fuzz_cli;

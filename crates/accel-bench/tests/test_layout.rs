@@ -13,7 +13,9 @@ fn declared_modules(root: &str) -> BTreeSet<String> {
     root.lines()
         .filter_map(|l| {
             let l = l.trim();
-            let rest = l.strip_prefix("mod ").or_else(|| l.strip_prefix("pub mod "))?;
+            let rest = l
+                .strip_prefix("mod ")
+                .or_else(|| l.strip_prefix("pub mod "))?;
             let name = rest.strip_suffix(';')?.trim();
             name.chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_')
@@ -97,7 +99,11 @@ fn every_test_file_is_declared_by_a_test_root() {
             problems.extend(layout_problems(&krate));
         }
     }
-    assert!(checked >= 4, "found only {checked} crates in {}", crates.display());
+    assert!(
+        checked >= 4,
+        "found only {checked} crates in {}",
+        crates.display()
+    );
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
@@ -112,12 +118,19 @@ fn an_undeclared_test_file_is_found() {
          path = \"tests/integration.rs\"\n",
     )
     .unwrap();
-    fs::write(k.join("tests/integration.rs"), "//! root\nmod a;\nmod support;\n").unwrap();
+    fs::write(
+        k.join("tests/integration.rs"),
+        "//! root\nmod a;\nmod support;\n",
+    )
+    .unwrap();
     fs::write(k.join("tests/a.rs"), "").unwrap();
     fs::write(k.join("tests/support/mod.rs"), "").unwrap();
     assert_eq!(layout_problems(k), Vec::<String>::new());
     fs::write(k.join("tests/b.rs"), "").unwrap();
     let p = layout_problems(k);
     assert_eq!(p.len(), 1, "{p:?}");
-    assert!(p[0].contains("tests/b is declared by no [[test]] root"), "{p:?}");
+    assert!(
+        p[0].contains("tests/b is declared by no [[test]] root"),
+        "{p:?}"
+    );
 }

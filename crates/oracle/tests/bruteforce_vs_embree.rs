@@ -2,8 +2,7 @@
 //! `embree3::…`): brute force (both kernels) against Embree fast and robust on every procedural
 //! generator and on meshes of ../shared/scenes, every ray kind; and a wrong answer detected.
 
-#[macro_use]
-mod common;
+use crate::common;
 
 use accel_core::accel::par_intersect;
 use accel_core::rays::{generate, RayKind};

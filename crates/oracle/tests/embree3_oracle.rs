@@ -6,7 +6,7 @@
 //! Without libembree3 the first test prints `SKIP: ...` and returns, unless
 //! `ACCEL_BENCH_REQUIRE_EMBREE3` is set (CI), in which case a missing library fails it.
 
-mod common;
+use crate::common;
 
 use accel_core::Accel;
 use common::{check_known_answers, device, grid, two_quads};

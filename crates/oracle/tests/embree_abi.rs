@@ -16,7 +16,7 @@
 //! - `rtcOccluded1` / `rtcOccluded4/8/16`: only `tfar` of the active rays (`+inf` → `-inf`, which
 //!   changes only its top byte); nothing past the 48-byte (48N-byte) `RTCRay(N)`.
 
-mod common;
+use crate::common;
 
 use accel_core::{Scene, Vec3};
 use common::{near1, SENTINEL};

@@ -2,8 +2,7 @@
 //! misses, barycentrics, intervals, packets, robust and fast modes, memory monitor, recorded
 //! settings, ISA pinning, error paths, and the guard bytes after every struct handed to Embree.
 
-#[macro_use]
-mod common;
+use crate::common;
 
 use accel_core::{Accel, DynAccel, Hit, Ray, Scene, Vec3};
 use common::{

@@ -2,7 +2,7 @@
 //! 2-D generator, every ray kind in the plane z = 0; and the 3-D brute force on the extrusion
 //! against the 2-D brute force (the wall kernel), which ties the 2-D reference to the 3-D one.
 
-mod common;
+use crate::common;
 
 use accel_core::rays::{generate, RayKind};
 use accel_core::structures::bruteforce::{BruteForce, BruteForceParams};
