@@ -22,7 +22,7 @@ if [ "$#" -ne 4 ]; then
     exit 2
 fi
 command -v valgrind > /dev/null || { echo "valgrind is not installed (apt-get install valgrind)" >&2; exit 2; }
-cargo build --release -q -p accel-bench --example trace_profile
+cargo build --release -q --workspace --example trace_profile
 target="${CARGO_TARGET_DIR:-$root/target}"
 out="$target/breakdown"
 mkdir -p "$out"

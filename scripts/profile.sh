@@ -15,10 +15,14 @@ if [ "$#" -ne 4 ]; then
     exit 2
 fi
 command -v valgrind > /dev/null || { echo "valgrind is not installed (apt-get install valgrind)" >&2; exit 2; }
-cargo build --release -q -p accel-bench --example trace_profile
-out=target/callgrind.out
+# --workspace: the features the tests and the other scripts build with, so nothing is rebuilt.
+cargo build --release -q --workspace --example trace_profile
+target="${CARGO_TARGET_DIR:-$root/target}"
+out="$target/callgrind.out"
+# The binary by the same absolute path as breakdown.sh: argv[0] is copied by the program, so a
+# path of another length changes the count by a few instructions.
 valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect='*trace_all*' \
-    ./target/release/examples/trace_profile "$1" "$2" "$3" "$4" 1 2> target/callgrind.log
-total=$(grep -E "Collected :" target/callgrind.log | awk '{print $NF}')
+    "$target/release/examples/trace_profile" "$1" "$2" "$3" "$4" 1 2> "$target/callgrind.log"
+total=$(grep -E "Collected :" "$target/callgrind.log" | awk '{print $NF}')
 echo "instructions in the trace: $total ($(( total / $4 )) per ray)"
-callgrind_annotate "$out" 2> /dev/null | sed -n '/file:function/,$p' | head -12
+callgrind_annotate "$out" 2> /dev/null | sed -n '/file:function/,$p' | awk 'NR <= 12'

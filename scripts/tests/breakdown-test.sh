@@ -20,7 +20,9 @@ fi
 args=(bunny_lowres kdtree primary 256)
 prof="$(bash scripts/profile.sh "${args[@]}")"
 brk="$(bash scripts/breakdown.sh "${args[@]}")"
-total() { sed -n 's/^instructions in the trace: \([0-9]*\) .*/\1/p' | head -n 1; }
+# The first total line's figure (awk, not `sed | head`: under pipefail head's early exit is a
+# SIGPIPE failure).
+total() { awk '/^instructions in the trace: /{ print $5; exit }'; }
 p="$(total <<< "$prof")"
 b="$(total <<< "$brk")"
 if [ -z "$p" ] || [ -z "$b" ] || [ "$p" -le 0 ]; then

@@ -14,7 +14,7 @@ use accel_core::{
     Watertight,
 };
 use kdtree_support::*;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Option sets (kernel set per monomorphisation).
 fn configs() -> Vec<(String, OctreeParams)> {
@@ -81,10 +81,9 @@ fn build<K: Kernel>(scene: &Arc<Scene>, p: &OctreeParams) -> Octree<K> {
     Octree::<K>::build(scene.clone(), &p).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Compare one octree with brute force on every ray, closest and any hit.
+/// Compare one octree (validated by the caller once it is built) with brute force on every ray,
+/// closest and any hit.
 fn compare<K: Kernel>(o: &Octree<K>, rays: &[Ray], truth: &[Option<Hit>], label: &str) -> Counts {
-    o.validate()
-        .unwrap_or_else(|e| panic!("{label}: validate: {e}"));
     let mut total = Counts::default();
     for (i, (ray, want)) in rays.iter().zip(truth).enumerate() {
         let mut c = Counts::default();
@@ -124,6 +123,8 @@ fn sweep_kernel<K: Kernel>(
     let truth = brute::<K>(scene, rays);
     for (name, p) in cfgs {
         let o = build::<K>(scene, p);
+        o.validate()
+            .unwrap_or_else(|e| panic!("{label} {name}: validate: {e}"));
         compare(&o, rays, &truth, &format!("{label} {name}"));
     }
 }
@@ -333,9 +334,44 @@ fn boundary_rays() -> Vec<Ray> {
     out
 }
 
+/// The cells scene and its octree for every config, per kernel: built once and shared by the
+/// boundary tests (a tree's answers do not depend on which rays it traced before).
+struct CellsTrees<K: Kernel> {
+    scene: Arc<Scene>,
+    trees: Vec<(String, Octree<K>)>,
+}
+
+impl<K: Kernel> CellsTrees<K> {
+    fn build() -> Self {
+        let scene = cells_scene();
+        let trees = configs()
+            .into_iter()
+            .map(|(name, p)| {
+                let o = build::<K>(&scene, &p);
+                o.validate()
+                    .unwrap_or_else(|e| panic!("cells {name}: validate: {e}"));
+                (name, o)
+            })
+            .collect();
+        CellsTrees { scene, trees }
+    }
+
+    /// Every tree against brute force with kernel `K` on `rays`.
+    fn check(&self, rays: &[Ray], label: &str) {
+        let truth = brute::<K>(&self.scene, rays);
+        for (name, o) in &self.trees {
+            compare(o, rays, &truth, &format!("{label} {name}"));
+        }
+    }
+}
+
+static CELLS_MT: OnceLock<CellsTrees<MollerTrumbore>> = OnceLock::new();
+static CELLS_WT: OnceLock<CellsTrees<Watertight>> = OnceLock::new();
+
+/// Every config of the cells scene, both kernels, on `rays`.
 fn check_boundary(rays: &[Ray], label: &str) {
-    let s = cells_scene();
-    sweep(&s, rays, &configs(), label);
+    CELLS_MT.get_or_init(CellsTrees::build).check(rays, label);
+    CELLS_WT.get_or_init(CellsTrees::build).check(rays, label);
 }
 
 #[test]
@@ -406,7 +442,7 @@ fn triangles_in_cell_faces_and_hits_just_past_a_cell_exit() {
     }
     let truth = brute::<Watertight>(&s, &rays);
     assert!(truth.iter().filter(|h| h.is_some()).count() > rays.len() / 2);
-    sweep(&s, &rays, &configs(), "faces / just past exit");
+    check_boundary(&rays, "faces / just past exit");
 }
 
 #[test]

@@ -37,10 +37,12 @@ fn procedural_and_helper_scenes_every_option() {
 
 #[test]
 fn shared_meshes() {
+    // Few rays on the two large meshes: a cold lazy tree costs ~28 ms per ray there (each ray
+    // builds its own path of 5-D nodes), and every ray is checked by four trees.
     for (name, n) in [
         ("bunny_lowres.obj", 400),
-        ("stadium_teapot.obj", 250),
-        ("staircase2.obj", 250),
+        ("stadium_teapot.obj", 64),
+        ("staircase2.obj", 64),
     ] {
         let Some(s) = mesh(name) else { continue };
         check_specs(&s, &["ray5d", "ray5d:test=sat"], &rays(&s, n, 42), name);
