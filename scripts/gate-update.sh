@@ -10,7 +10,8 @@ if [ -f "$HOME/.cargo/env" ]; then
     . "$HOME/.cargo/env"
 fi
 bash scripts/setup.sh
-cargo build --release -p accel-bench
+# The build CI and the tests use (--workspace with the examples: the same features, no rebuild).
+cargo build --release --workspace --bins --examples
 ./target/release/accel-bench run --suite ci --out reports/ci/results.json
 bash scripts/instructions.sh reports/ci/instructions.json
 ./target/release/accel-bench gate --update --baseline ci/baseline.json \

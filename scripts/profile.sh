@@ -19,8 +19,8 @@ command -v valgrind > /dev/null || { echo "valgrind is not installed (apt-get in
 cargo build --release -q --workspace --example trace_profile
 target="${CARGO_TARGET_DIR:-$root/target}"
 out="$target/callgrind.out"
-# The binary by the same absolute path as breakdown.sh: argv[0] is copied by the program, so a
-# path of another length changes the count by a few instructions.
+# The binary by the same absolute path as breakdown.sh: the path a binary is started by moves
+# its count by a few instructions (docs/benchmarks-and-profiling.md).
 valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect='*trace_all*' \
     "$target/release/examples/trace_profile" "$1" "$2" "$3" "$4" 1 2> "$target/callgrind.log"
 total=$(grep -E "Collected :" "$target/callgrind.log" | awk '{print $NF}')

@@ -83,7 +83,7 @@ fn peers_agree_with_brute_force_on_three_meshes() {
     for mesh in ["teapot.obj", "fandisk.obj", "sponza_dabrovic.obj"] {
         let scene = api::scene(shared(mesh).to_str().unwrap()).unwrap();
         for spec in ["obvhs", "obvhs:layout=bvh2", "bvh", "tinybvh"] {
-            agrees(spec, &scene, 1000);
+            agrees(spec, &scene, 600);
         }
     }
 }

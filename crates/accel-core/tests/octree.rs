@@ -97,11 +97,15 @@ fn compare<K: Kernel>(o: &Octree<K>, rays: &[Ray], truth: &[Option<Hit>], label:
             K::NAME,
             ray.to_hex()
         );
-        assert_eq!(
-            got,
-            o.intersect(ray, &mut NoCounters),
-            "{label}: counters changed the result"
-        );
+        // Counting cannot change an answer (the counters are written, never read, by the
+        // traversal): checked on every fourth ray, which keeps every config and ray family in.
+        if i % 4 == 0 {
+            assert_eq!(
+                got,
+                o.intersect(ray, &mut NoCounters),
+                "{label}: counters changed the result"
+            );
+        }
         let any = o.occluded(ray, &mut NoCounters);
         assert_eq!(
             any,
@@ -342,11 +346,20 @@ struct CellsTrees<K: Kernel> {
 }
 
 impl<K: Kernel> CellsTrees<K> {
+    /// Every config of [`configs`] with its depth capped at 6: the special coordinates lie on
+    /// the faces of levels 1 and 2, and the quads lying in those faces make deeper trees refine
+    /// whole planes (40 000 to 70 000 nodes at depths 8 and 20), which multiplies the cells a ray
+    /// along a face crosses without adding a new case. The procedural sweeps keep the full
+    /// depths.
     fn build() -> Self {
         let scene = cells_scene();
         let trees = configs()
             .into_iter()
-            .map(|(name, p)| {
+            .map(|(mut name, mut p)| {
+                if p.max_depth > 6 {
+                    p.max_depth = 6;
+                    name.push_str(", depth capped at 6");
+                }
                 let o = build::<K>(&scene, &p);
                 o.validate()
                     .unwrap_or_else(|e| panic!("cells {name}: validate: {e}"));

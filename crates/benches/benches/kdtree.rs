@@ -2,7 +2,7 @@
 //! throughput against Embree 4 (threads=1, fast mode, `rtcIntersect1` / `rtcOccluded1`) on the same
 //! rays, on stanford_bunny, sponza_dabrovic and conference from ../shared/scenes.
 //!
-//! `cargo bench -p accel-bench --bench kdtree`; `KD_BENCH_SCENES=a.obj,b.obj` picks other files,
+//! `cargo bench -p accel-benches --bench kdtree`; `KD_BENCH_SCENES=a.obj,b.obj` picks other files,
 //! `KD_BENCH_SPEC` another kd-tree spec (default `kdtree`), `KD_BENCH_RAYS` the ray count.
 
 use accel_core::rays::{generate, RayKind};

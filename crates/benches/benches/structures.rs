@@ -2,8 +2,8 @@
 //! any hit, on a small and a medium scene, with Embree 4 (fast mode, threads=1, high quality,
 //! `rtcIntersect1` / `rtcOccluded1`) as the baseline row `embree`.
 //!
-//! `cargo bench -p accel-bench --bench structures` runs everything;
-//! `cargo bench -p accel-bench --bench structures -- closest/bunny_lowres` one group (criterion
+//! `cargo bench -p accel-benches --bench structures` runs everything;
+//! `cargo bench -p accel-benches --bench structures -- closest/bunny_lowres` one group (criterion
 //! filters by name); `-- --test` runs every benchmark once (a smoke test).
 //!
 //! - **Structures** come from the registry (`accel_core::registry::structures()`), each with its

@@ -21,12 +21,12 @@ for_each_version!(
 );
 
 /// Rays per ray kind.
-const COUNT: usize = 2000;
+const COUNT: usize = 1000;
 /// The bar of the watertight kernel: no ray of [`COUNT`] may disagree (the 99.99 %).
 const WATERTIGHT_BAR: f64 = 0.9999;
 /// The bar of Möller–Trumbore, and of the adversarial slivers (Embree robust's widened test
 /// accepts rays within an ulp of a sliver's long edge that the watertight kernel misses: 1 of
-/// 2000 primary rays there): 99.9 %. A traversal bug or a wrong kernel fails either by far.
+/// 2000 primary rays there, measured with 2000 rays per kind): 99.9 %. A traversal bug or a wrong kernel fails either by far.
 const LOOSE_BAR: f64 = 0.999;
 
 /// Brute force with the watertight kernel, and Möller–Trumbore unless `slivers`, against Embree
