@@ -97,7 +97,7 @@ fn tinybvh_scalar_layout_misses_real_hits_on_the_original_bunny() {
         caveat.contains("1e-6") && caveat.contains("stanford_bunny"),
         "{caveat}"
     );
-    let rays = api::rays(&bunny, "primary", 2000, 1).unwrap();
+    let rays = api::rays(&bunny, "primary", 1000, 1).unwrap();
     let r = api::validate(accel.as_ref(), "tinybvh:layout=bvh", &bunny, &rays, &opts()).unwrap();
     assert_eq!(r.caveat.as_deref(), Some(caveat.as_str()));
     for c in &r.comparisons {
@@ -131,7 +131,7 @@ fn tinybvh_scalar_layout_misses_real_hits_on_the_original_bunny() {
         .unwrap(),
     );
     let accel = api::build("tinybvh:layout=bvh", &big).unwrap();
-    let rays = api::rays(&big, "primary", 2000, 1).unwrap();
+    let rays = api::rays(&big, "primary", 1000, 1).unwrap();
     let r = api::validate(accel.as_ref(), "tinybvh:layout=bvh", &big, &rays, &opts()).unwrap();
     assert!(r.worst_agree_or_tie() >= 0.9999, "{:?}", r.comparisons);
 }

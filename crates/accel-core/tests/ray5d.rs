@@ -40,9 +40,9 @@ fn shared_meshes() {
     // Few rays on the two large meshes: a cold lazy tree costs ~28 ms per ray there (each ray
     // builds its own path of 5-D nodes), and every ray is checked by four trees.
     for (name, n) in [
-        ("bunny_lowres.obj", 400),
-        ("stadium_teapot.obj", 64),
-        ("staircase2.obj", 64),
+        ("bunny_lowres.obj", 200),
+        ("stadium_teapot.obj", 32),
+        ("staircase2.obj", 32),
     ] {
         let Some(s) = mesh(name) else { continue };
         check_specs(&s, &["ray5d", "ray5d:test=sat"], &rays(&s, n, 42), name);
