@@ -169,6 +169,41 @@ pub trait Accel: Send + Sync {
     fn intersect<C: Counters>(&self, ray: &Ray, counters: &mut C) -> Option<Hit>;
     /// Whether any hit exists in `[ray.t_min, ray.t_max]`.
     fn occluded<C: Counters>(&self, ray: &Ray, counters: &mut C) -> bool;
+    /// Closest hits of a batch, `out[i]` for `rays[i]` (equal lengths).
+    ///
+    /// The batch contract: every answer has the bits [`Accel::intersect`] gives for that ray
+    /// alone (t, primitive, u, v), so bit-exactness against brute force carries over from the
+    /// single-ray query. The default loops over [`Accel::intersect`]; a structure may override it
+    /// (packets, reordering) and must keep the contract. With [`Accel::WELL_FORMED_GUARD`] on,
+    /// the facade ([`DynAccel`]) passes only [well-formed](Ray::is_well_formed) rays here: a
+    /// batch holding others is split into the runs of consecutive well-formed rays between them.
+    fn closest_many(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        for (r, o) in rays.iter().zip(out) {
+            *o = self.intersect(r, &mut NoCounters);
+        }
+    }
+    /// Any-hit answers of a batch, `out[i]` for `rays[i]`: each the boolean
+    /// [`Accel::occluded`] gives for that ray alone (the batch contract of
+    /// [`Accel::closest_many`]).
+    fn any_many(&self, rays: &[Ray], out: &mut [bool]) {
+        for (r, o) in rays.iter().zip(out) {
+            *o = self.occluded(r, &mut NoCounters);
+        }
+    }
+    /// [`Accel::closest_many`] with per-ray counters, `counts[i]` for `rays[i]`, each counting
+    /// only the work done for its own ray (in a packet, a lane counts a node only where it was
+    /// active). The counts arrive zeroed.
+    fn closest_many_counted(&self, rays: &[Ray], out: &mut [Option<Hit>], counts: &mut [Counts]) {
+        for ((r, o), c) in rays.iter().zip(out).zip(counts) {
+            *o = self.intersect(r, c);
+        }
+    }
+    /// [`Accel::any_many`] with per-ray counters (as [`Accel::closest_many_counted`]).
+    fn any_many_counted(&self, rays: &[Ray], out: &mut [bool], counts: &mut [Counts]) {
+        for ((r, o), c) in rays.iter().zip(out).zip(counts) {
+            *o = self.occluded(r, c);
+        }
+    }
     /// Build statistics.
     fn stats(&self) -> BuildStats;
     /// Check the structural invariants; `Err` names the first violation.
@@ -230,10 +265,38 @@ pub trait DynAccel: Send + Sync {
     }
 }
 
-/// Whether `T` answers `ray` at all, or the facade's guard answers "no hit" for it.
+/// A piece of a batch under the facade's guard: a maximal run of rays the structure answers
+/// itself, or one ray the guard answers ("no hit").
+enum Piece {
+    /// `rays[start..end]`, each answered by the structure.
+    Run(usize, usize),
+    /// `rays[i]`, not well formed: no hit, no traversal.
+    Guarded(usize),
+}
+
+/// Calls `f` with every [`Piece`] of `rays` in order: one run of the whole batch when
+/// [`Accel::WELL_FORMED_GUARD`] is off, else the runs of consecutive well-formed rays and each
+/// other ray alone. The guard applied to a batch without breaking up the consecutive rays a
+/// structure may trace together, each ray checked once.
 #[inline(always)]
-fn traced<T: Accel>(ray: &Ray) -> bool {
-    !T::WELL_FORMED_GUARD || ray.is_well_formed()
+fn pieces<T: Accel>(rays: &[Ray], mut f: impl FnMut(Piece)) {
+    if !T::WELL_FORMED_GUARD {
+        f(Piece::Run(0, rays.len()));
+        return;
+    }
+    let mut start = 0;
+    for (i, r) in rays.iter().enumerate() {
+        if !r.is_well_formed() {
+            if start < i {
+                f(Piece::Run(start, i));
+            }
+            f(Piece::Guarded(i));
+            start = i + 1;
+        }
+    }
+    if start < rays.len() {
+        f(Piece::Run(start, rays.len()));
+    }
 }
 
 impl<T: Accel> DynAccel for T {
@@ -249,13 +312,10 @@ impl<T: Accel> DynAccel for T {
             out.len(),
             "intersect_batch: output length differs from ray count"
         );
-        for (r, o) in rays.iter().zip(out) {
-            *o = if traced::<T>(r) {
-                self.intersect(r, &mut NoCounters)
-            } else {
-                None
-            };
-        }
+        pieces::<T>(rays, |p| match p {
+            Piece::Run(a, b) => self.closest_many(&rays[a..b], &mut out[a..b]),
+            Piece::Guarded(i) => out[i] = None,
+        });
     }
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         assert_eq!(
@@ -263,27 +323,30 @@ impl<T: Accel> DynAccel for T {
             out.len(),
             "occluded_batch: output length differs from ray count"
         );
-        for (r, o) in rays.iter().zip(out) {
-            *o = traced::<T>(r) && self.occluded(r, &mut NoCounters);
-        }
+        pieces::<T>(rays, |p| match p {
+            Piece::Run(a, b) => self.any_many(&rays[a..b], &mut out[a..b]),
+            Piece::Guarded(i) => out[i] = false,
+        });
     }
     fn intersect_counted(&self, rays: &[Ray], out: &mut [Option<Hit>], counts: &mut [Counts]) {
         assert!(rays.len() == out.len() && rays.len() == counts.len());
-        for ((r, o), c) in rays.iter().zip(out).zip(counts) {
-            *c = Counts::default();
-            *o = if traced::<T>(r) {
-                self.intersect(r, c)
-            } else {
-                None
-            };
-        }
+        counts.fill(Counts::default());
+        pieces::<T>(rays, |p| match p {
+            Piece::Run(a, b) => {
+                self.closest_many_counted(&rays[a..b], &mut out[a..b], &mut counts[a..b])
+            }
+            Piece::Guarded(i) => out[i] = None,
+        });
     }
     fn occluded_counted(&self, rays: &[Ray], out: &mut [bool], counts: &mut [Counts]) {
         assert!(rays.len() == out.len() && rays.len() == counts.len());
-        for ((r, o), c) in rays.iter().zip(out).zip(counts) {
-            *c = Counts::default();
-            *o = traced::<T>(r) && self.occluded(r, c);
-        }
+        counts.fill(Counts::default());
+        pieces::<T>(rays, |p| match p {
+            Piece::Run(a, b) => {
+                self.any_many_counted(&rays[a..b], &mut out[a..b], &mut counts[a..b])
+            }
+            Piece::Guarded(i) => out[i] = false,
+        });
     }
     fn stats(&self) -> BuildStats {
         Accel::stats(self)

@@ -6,6 +6,7 @@
 mod kdtree_sah_common;
 mod kdtree_support;
 
+mod batch;
 mod exact;
 mod grid;
 mod kdtree_adversarial;
