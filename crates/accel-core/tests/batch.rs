@@ -75,7 +75,7 @@ fn check(a: &dyn DynAccel, rays: &[Ray], label: &str) {
     for chunk in [rays.len(), 8, 7, 3] {
         let mut hits = vec![Some(SENTINEL); rays.len()];
         let mut any = vec![true; rays.len()];
-        let mut counted = vec![None; rays.len()];
+        let mut counted = vec![Some(SENTINEL); rays.len()];
         let mut counts = vec![Counts::default(); rays.len()];
         let mut any_counted = vec![true; rays.len()];
         let mut any_counts = vec![Counts::default(); rays.len()];

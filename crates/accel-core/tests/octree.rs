@@ -97,15 +97,11 @@ fn compare<K: Kernel>(o: &Octree<K>, rays: &[Ray], truth: &[Option<Hit>], label:
             K::NAME,
             ray.to_hex()
         );
-        // Counting cannot change an answer (the counters are written, never read, by the
-        // traversal): checked on every fourth ray, which keeps every config and ray family in.
-        if i % 4 == 0 {
-            assert_eq!(
-                got,
-                o.intersect(ray, &mut NoCounters),
-                "{label}: counters changed the result"
-            );
-        }
+        assert_eq!(
+            got,
+            o.intersect(ray, &mut NoCounters),
+            "{label}: counters changed the result"
+        );
         let any = o.occluded(ray, &mut NoCounters);
         assert_eq!(
             any,
